@@ -1,0 +1,234 @@
+"""The simulated work cell: table, marker, A0509 with gripper, boards, buttons and a fixed camera.
+
+Every pybullet call names this cell's client, so several cells can live in one process (tests,
+parallel benchmark workers) and nothing depends on an implicit default connection. Physics runs at
+240 Hz; boards are static concave meshes (pybullet only keeps a mesh's holes on static bodies), buttons
+are dynamic bodies built from the same cylinders as their catalogue geometry.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import pybullet as pb
+
+from app.scene import SceneSpec
+from domains import pose as P
+from domains.buttons.catalogue import BOARDS, BUTTONS, CATALOGUE
+from domains.meshes import board_files, button_files, marker_files
+from perception.camera import gl_view, look_at
+from skills.arm import Arm
+from skills.gripper import Gripper
+from skills.ik import Kinematics
+from skills.motion import Motion
+from skills.robot_model import URDF_PATH
+from skills.trajectory import CONTROL_DT
+
+HOME_Q = np.array([0.0, -0.25, 2.2, 0.0, 1.2, 0.0])  # tucked over the base, clear of the camera's view
+SETTLE_SECONDS = 0.6
+BUTTON_FRICTION = 0.8
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One camera frame: what a real camera delivers (image and calibration), plus the time it was taken."""
+
+    rgb: np.ndarray  # (H, W, 3) uint8
+    intrinsics: object
+    camera_pose: np.ndarray  # world pose of the camera (known from the cell's calibration)
+    time: float
+    segmentation: np.ndarray | None = None  # body id per pixel; simulator-only, for labels and tests
+
+
+class Cell:
+    """A built scene. `Cell(scene)` connects and builds; `close()` disconnects."""
+
+    def __init__(self, scene: SceneSpec, gui: bool = False, kinematics: Kinematics | None = None):
+        self.scene = scene
+        self.gui = gui
+        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self.sim_time = 0.0
+        try:
+            self._build(kinematics or Kinematics())
+        except Exception:
+            pb.disconnect(self.client)
+            raise
+
+    # -- construction -------------------------------------------------------------------------
+    def _build(self, kinematics: Kinematics) -> None:
+        c = self.client
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setPhysicsEngineParameter(fixedTimeStep=CONTROL_DT, numSolverIterations=100, physicsClientId=c)
+        if self.gui:
+            pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=c)
+        sx, sy, sz = self.scene.table_size
+        cx, cy = self.scene.table_centre
+        table_col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, sz / 2], physicsClientId=c)
+        table_vis = pb.createVisualShape(
+            pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, sz / 2], rgbaColor=[0.62, 0.5, 0.38, 1], physicsClientId=c
+        )
+        self.table = pb.createMultiBody(0, table_col, table_vis, [cx, cy, -sz / 2], physicsClientId=c)
+        pb.changeDynamics(self.table, -1, lateralFriction=0.6, physicsClientId=c)
+        self.marker = self._add_marker()
+        self.robot = pb.loadURDF(
+            str(URDF_PATH), [0, 0, 0], useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c
+        )
+        self.kin = kinematics
+        self.arm = Arm(c, self.robot, kinematics, self.step)
+        self.gripper = Gripper(c, self.robot, self.step, ignore=(self.table,))
+        self.motion = Motion(self.arm, kinematics, seed=self.scene.seed or 0)
+        self.arm.reset(HOME_Q)
+        self.gripper.reset_open()
+        self.bodies: dict[str, int] = {}
+        board_poses = {}
+        for p in self.scene.placements:
+            if p.name in BOARDS:
+                pose = P.make((*p.xy, 0.0), P.rot_z(p.yaw)) @ BOARDS[p.name].resting_poses[0].pose
+                board_poses[p.name] = pose
+                self.bodies[p.name] = self._add_board(p.name, pose)
+        for p in self.scene.placements:
+            if p.name not in BUTTONS:
+                continue
+            spec = BUTTONS[p.name]
+            if p.slot is not None:
+                board = p.slot.split("_slot")[0]
+                pose = spec.seated_pose(BOARDS[board].slot_poses(board_poses[board])[p.slot])
+                pose = P.make((0, 0, 0.0005)) @ pose
+            else:
+                rest = {r.name: r.pose for r in spec.resting_poses}[p.resting]
+                pose = P.make((*p.xy, 0.001), P.rot_z(p.yaw)) @ rest
+            self.bodies[p.name] = self._add_button(p.name, pose)
+        for _ in range(int(SETTLE_SECONDS / CONTROL_DT)):
+            self.step()
+        self.camera_pose = look_at(self.scene.camera.eye, self.scene.camera.target)
+
+    def _add_marker(self) -> int:
+        m = self.scene.marker
+        obj, png, _ = marker_files(m.id, m.size)
+        vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), rgbaColor=[1, 1, 1, 1], physicsClientId=self.client)
+        pos, quat = P.to_xyz_quat(P.make((*m.xy, 0.0003), P.rot_z(m.yaw)))
+        body = pb.createMultiBody(0, -1, vis, pos, quat, physicsClientId=self.client)
+        tex = pb.loadTexture(str(png), physicsClientId=self.client)
+        pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.client)
+        return body
+
+    def _add_board(self, name: str, pose: np.ndarray) -> int:
+        spec = BOARDS[name]
+        path = str(board_files(spec))
+        col = pb.createCollisionShape(
+            pb.GEOM_MESH, fileName=path, flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=self.client
+        )
+        vis = pb.createVisualShape(pb.GEOM_MESH, fileName=path, rgbaColor=list(spec.rgba), physicsClientId=self.client)
+        pos, quat = P.to_xyz_quat(pose)
+        body = pb.createMultiBody(0, col, vis, pos, quat, physicsClientId=self.client)
+        pb.changeDynamics(body, -1, lateralFriction=0.4, physicsClientId=self.client)
+        return body
+
+    def _add_button(self, name: str, pose: np.ndarray) -> int:
+        spec = BUTTONS[name]
+        col = pb.createCollisionShapeArray(
+            [pb.GEOM_CYLINDER] * len(spec.parts),
+            radii=[c.radius for c in spec.parts],
+            lengths=[c.length for c in spec.parts],
+            collisionFramePositions=[[0, 0, c.z] for c in spec.parts],
+            physicsClientId=self.client,
+        )
+        obj, png = button_files(spec)
+        vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), rgbaColor=[1, 1, 1, 1], physicsClientId=self.client)
+        pos, quat = P.to_xyz_quat(pose)
+        body = pb.createMultiBody(spec.mass, col, vis, pos, quat, physicsClientId=self.client)
+        tex = pb.loadTexture(str(png), physicsClientId=self.client)
+        pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.client)
+        pb.changeDynamics(
+            body,
+            -1,
+            lateralFriction=BUTTON_FRICTION,
+            rollingFriction=1e-4,
+            spinningFriction=1e-4,
+            physicsClientId=self.client,
+        )
+        return body
+
+    # -- running ------------------------------------------------------------------------------
+    def step(self) -> None:
+        pb.stepSimulation(physicsClientId=self.client)
+        self.sim_time += CONTROL_DT
+        if self.gui:
+            time.sleep(CONTROL_DT)
+
+    def wait(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / CONTROL_DT))):
+            self.step()
+
+    def close(self) -> None:
+        if self.client is not None and pb.isConnected(self.client):
+            pb.disconnect(self.client)
+        self.client = None
+
+    def __enter__(self) -> Cell:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- simulator truth (the oracle and the success judge use these; learned perception never does) --
+    def pose(self, name: str) -> np.ndarray:
+        if name not in self.bodies:
+            raise KeyError(f"{name!r} is not in this cell; objects: {', '.join(self.bodies)}")
+        pos, quat = pb.getBasePositionAndOrientation(self.bodies[name], physicsClientId=self.client)
+        return P.from_xyz_quat(pos, quat)
+
+    def slot_pose(self, slot: str) -> np.ndarray:
+        board = slot.split("_slot")[0]
+        return BOARDS[board].slot_poses(self.pose(board))[slot]
+
+    def name_of(self, body: int | None) -> str | None:
+        for name, b in self.bodies.items():
+            if b == body:
+                return name
+        return None
+
+    def marker_pose(self) -> np.ndarray:
+        m = self.scene.marker
+        return P.make((*m.xy, 0.0003), P.rot_z(m.yaw))
+
+    # -- the camera -----------------------------------------------------------------------------
+    def render(
+        self, intrinsics=None, camera_pose=None, segmentation: bool = False, rng: np.random.Generator | None = None
+    ) -> Frame:
+        """A frame from the cell camera (or another pose/intrinsics), with the scene's sensor effects."""
+        cam = self.scene.camera
+        k = intrinsics or cam.intrinsics
+        pose = self.camera_pose if camera_pose is None else camera_pose
+        flags = 0 if segmentation else pb.ER_NO_SEGMENTATION_MASK
+        _, _, rgba, _, seg = pb.getCameraImage(
+            k.width,
+            k.height,
+            viewMatrix=gl_view(pose),
+            projectionMatrix=k.gl_projection(),
+            renderer=pb.ER_TINY_RENDERER,
+            lightDirection=[0.4, -0.3, 1.0],
+            shadow=0,
+            flags=flags,
+            physicsClientId=self.client,
+        )
+        rgb = np.asarray(rgba, np.uint8).reshape(k.height, k.width, 4)[:, :, :3].copy()
+        if cam.blur_sigma > 0:
+            rgb = cv2.GaussianBlur(rgb, (0, 0), cam.blur_sigma)
+        if cam.noise_sigma > 0:
+            rng = rng or np.random.default_rng(int(self.sim_time * 1000) + (self.scene.seed or 0))
+            noisy = rgb.astype(np.float32) + rng.normal(0, cam.noise_sigma, rgb.shape)
+            rgb = np.clip(noisy, 0, 255).astype(np.uint8)
+        seg_arr = np.asarray(seg, np.int32).reshape(k.height, k.width) if segmentation else None
+        return Frame(rgb, k, pose, self.sim_time, seg_arr)
+
+    def held_object(self) -> str | None:
+        return self.name_of(self.gripper.held)
+
+
+def catalogue_names() -> list[str]:
+    return list(CATALOGUE)

@@ -1,0 +1,184 @@
+"""Meshes and textures of the catalogue's objects, generated with trimesh and written as files.
+
+pybullet only loads meshes and textures from disk, so they are generated once per geometry into a
+cache folder, named by a hash of the parameters that made them: a changed dimension can never be
+served a stale file. Visual meshes carry UVs so a face design (the arrow) is a texture, crisp at any
+distance, while every other surface maps to the texture's uniform body-coloured border.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import astuple
+from pathlib import Path
+
+import cv2
+import numpy as np
+import trimesh
+
+from domains.objects import BoardSpec, ButtonSpec
+
+SECTIONS = 64
+TEXTURE_PX = 256
+MARKER_PX = 240  # black part of the marker in the texture, pixels
+MARKER_DICT = cv2.aruco.DICT_4X4_50
+
+
+def cache_dir() -> Path:
+    root = Path(os.environ.get("TEACHCELL_CACHE", Path.home() / ".cache" / "teachcell")) / "meshes"
+    root.mkdir(parents=True, exist_ok=True)
+    return root
+
+
+def _key(*parts) -> str:
+    return hashlib.sha1(repr(parts).encode()).hexdigest()[:12]
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _atomic_write_image(path: Path, image: np.ndarray) -> None:
+    tmp = path.with_name(path.stem + f".{os.getpid()}.tmp{path.suffix}")
+    cv2.imwrite(str(tmp), image)
+    tmp.replace(path)
+
+
+def write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarray | None = None) -> Path:
+    """Wavefront OBJ with optional per-vertex UVs (one UV per vertex, faces index both alike)."""
+    lines = [f"v {x:.7f} {y:.7f} {z:.7f}" for x, y, z in vertices]
+    if uvs is not None:
+        lines += [f"vt {u:.6f} {v:.6f}" for u, v in uvs]
+        lines += [f"f {a + 1}/{a + 1} {b + 1}/{b + 1} {c + 1}/{c + 1}" for a, b, c in faces]
+    else:
+        lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
+    _atomic_write_text(path, "\n".join(lines) + "\n")
+    return path
+
+
+def _revolve(profile: list[tuple[float, float]]) -> trimesh.Trimesh:
+    return trimesh.creation.revolve(np.asarray(profile, float), sections=SECTIONS)
+
+
+def board_mesh(spec: BoardSpec) -> trimesh.Trimesh:
+    """Block minus blind holes, each with a 45-degree chamfer at its mouth."""
+    sx, sy, sz = spec.size
+    block = trimesh.creation.box((sx, sy, sz))
+    top = sz / 2
+    r, c = spec.hole_radius, spec.chamfer
+    cutter = _revolve(
+        [
+            (0.0, top - spec.hole_depth),
+            (r, top - spec.hole_depth),
+            (r, top - c),
+            (r + c + 0.002, top + 0.002),
+            (0.0, top + 0.002),
+        ]
+    )
+    cutters = [cutter.copy().apply_translation(off[:3, 3] * [1, 1, 0]) for off in spec.slot_offsets().values()]
+    return trimesh.boolean.difference([block, *cutters], engine="manifold")
+
+
+def button_mesh(spec: ButtonSpec) -> trimesh.Trimesh:
+    """Solid of revolution of the coaxial cylinder stack, closed at both ends."""
+    z0 = -spec.height / 2
+    profile = [(0.0, z0)]
+    for part in spec.parts:
+        a, b = part.z - part.length / 2, part.z + part.length / 2
+        profile += [(part.radius, a), (part.radius, b)]
+    profile.append((0.0, spec.height / 2))
+    return _revolve(profile)
+
+
+def _button_texture(spec: ButtonSpec) -> np.ndarray:
+    """Square texture: body colour everywhere, the face design inside the inscribed circle."""
+    n = TEXTURE_PX
+    body = tuple(int(255 * c) for c in spec.body_rgba[2::-1])  # BGR
+    img = np.full((n, n, 3), body, np.uint8)
+    centre, radius = (n // 2, n // 2), n // 2 - 2
+    if spec.face == "red":
+        cv2.circle(img, centre, radius, (30, 30, 200), -1, cv2.LINE_AA)
+    elif spec.face == "arrow":
+        cv2.circle(img, centre, radius, (25, 25, 25), -1, cv2.LINE_AA)
+        pts = (
+            np.array([[0.5, 0.15], [0.8, 0.48], [0.62, 0.48], [0.62, 0.85], [0.38, 0.85], [0.38, 0.48], [0.2, 0.48]])
+            * n
+        )
+        cv2.fillPoly(img, [pts.astype(np.int32)], (240, 240, 240), cv2.LINE_AA)
+    else:  # safety: a red mushroom head
+        cv2.circle(img, centre, radius, (20, 20, 210), -1, cv2.LINE_AA)
+    return img
+
+
+def _face_uvs(spec: ButtonSpec, mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split off the top face so it gets planar UVs over the design; the rest maps to the border."""
+    top = spec.height / 2
+    normals = mesh.face_normals
+    centres = mesh.triangles_center
+    is_face = (normals[:, 2] > 0.99) & (np.abs(centres[:, 2] - top) < 1e-6)
+    verts, faces, uvs = [], [], []
+    r_face = spec.head.radius
+    for tri, face_flag in zip(mesh.faces, is_face, strict=True):
+        base = len(verts)
+        for vi in tri:
+            v = mesh.vertices[vi]
+            verts.append(v)
+            if face_flag:
+                uvs.append(
+                    (0.5 + 0.5 * v[0] / r_face * (1 - 4 / TEXTURE_PX), 0.5 + 0.5 * v[1] / r_face * (1 - 4 / TEXTURE_PX))
+                )
+            else:
+                uvs.append((0.004, 0.004))
+        faces.append((base, base + 1, base + 2))
+    return np.array(verts), np.array(faces), np.array(uvs)
+
+
+def board_files(spec: BoardSpec) -> Path:
+    """OBJ of the board, used as both the static concave collision mesh and the visual."""
+    path = cache_dir() / f"{spec.name}_{_key(astuple(spec), SECTIONS)}.obj"
+    if not path.exists():
+        mesh = board_mesh(spec)
+        write_obj(path, mesh.vertices, mesh.faces)
+    return path
+
+
+def button_files(spec: ButtonSpec) -> tuple[Path, Path]:
+    """(visual OBJ with UVs, texture PNG) of a button."""
+    key = _key(astuple(spec), SECTIONS, TEXTURE_PX)
+    obj = cache_dir() / f"{spec.name}_{key}.obj"
+    png = cache_dir() / f"{spec.name}_{key}.png"
+    if not png.exists():
+        _atomic_write_image(png, _button_texture(spec))
+    if not obj.exists():
+        v, f, uv = _face_uvs(spec, button_mesh(spec))
+        write_obj(obj, v, f, uv)
+    return obj, png
+
+
+def marker_image(marker_id: int) -> np.ndarray:
+    """The printed marker with a white quiet zone of one cell around it, as a square grey image."""
+    dictionary = cv2.aruco.getPredefinedDictionary(MARKER_DICT)
+    inner = cv2.aruco.generateImageMarker(dictionary, marker_id, MARKER_PX)
+    cell = MARKER_PX // (4 + 2)
+    return cv2.copyMakeBorder(inner, cell, cell, cell, cell, cv2.BORDER_CONSTANT, value=255)
+
+
+def marker_files(marker_id: int, size: float) -> tuple[Path, Path, float]:
+    """(OBJ quad, texture PNG, printed side including the quiet zone) for a marker of black side `size`."""
+    img = marker_image(marker_id)
+    printed = size * img.shape[0] / MARKER_PX
+    key = _key(marker_id, size, img.shape)
+    obj = cache_dir() / f"marker{marker_id}_{key}.obj"
+    png = cache_dir() / f"marker{marker_id}_{key}.png"
+    if not png.exists():
+        _atomic_write_image(png, cv2.cvtColor(img, cv2.COLOR_GRAY2BGR))
+    if not obj.exists():
+        h = printed / 2
+        verts = np.array([[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]])
+        # Image row 0 (top of the printed marker) lies at +y so the marker reads upright from above.
+        uvs = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+        write_obj(obj, verts, np.array([[0, 1, 2], [0, 2, 3]]), uvs)
+    return obj, png, printed

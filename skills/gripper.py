@@ -1,0 +1,144 @@
+"""The pneumatic parallel gripper: binary open/close, a grasp only when both fingers touch the part.
+
+A valve-driven gripper has no position control: closing drives both fingers with a fixed force until
+they stop, on the part or on each other. The part counts as held (and a fixed constraint with a
+finite force stands in for friction) only when both pads touch the same body; anything else is a miss
+and is reported as one. The constraint's force limit is the grasp's stiffness: a held button can still
+be pushed off-line by a rim, which is what lets a misaligned insertion jam honestly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from domains import pose as P
+from skills.arm import joint_indices
+from skills.robot_model import FINGER_FORCE, FINGER_JOINTS, FINGER_STROKE, TCP_FRAME
+
+GRASP_FORCE_LIMIT = 60.0  # N, maximum force of the grasp constraint (its stiffness limit)
+FINGER_SPEED = 0.15  # m/s
+MAX_ACTUATION_STEPS = 120  # half a second at 240 Hz, a pneumatic stroke
+
+
+@dataclass(frozen=True)
+class GraspResult:
+    """What closing the gripper achieved, as the robot's own signals and the simulator agree."""
+
+    held: int | None  # pybullet body id of the part between both pads, or None on a miss
+    width: float  # opening between the pads after closing, m
+    left_contacts: tuple[int, ...]
+    right_contacts: tuple[int, ...]
+
+    @property
+    def missed(self) -> bool:
+        return self.held is None
+
+
+class Gripper:
+    def __init__(self, client: int, body: int, step: Callable[[], None], ignore: tuple[int, ...] = ()):
+        self.client = client
+        self.body = body
+        self.step = step
+        idx = joint_indices(client, body)
+        self.fingers = [idx[n] for n in FINGER_JOINTS]
+        self.tcp_link = idx[TCP_FRAME]
+        self.ignore = set(ignore)  # bodies a grasp can never be of (the table)
+        self.held: int | None = None
+        self._constraint: int | None = None
+        for j in self.fingers:
+            pb.changeDynamics(body, j, lateralFriction=1.0, physicsClientId=client)
+
+    def width(self) -> float:
+        states = pb.getJointStates(self.body, self.fingers, physicsClientId=self.client)
+        return float(sum(s[0] for s in states))
+
+    def _drive(self, target: float) -> None:
+        for j in self.fingers:
+            pb.setJointMotorControl2(
+                self.body,
+                j,
+                pb.POSITION_CONTROL,
+                targetPosition=target,
+                force=FINGER_FORCE,
+                maxVelocity=FINGER_SPEED,
+                physicsClientId=self.client,
+            )
+        last = self.width()
+        for i in range(MAX_ACTUATION_STEPS):
+            self.step()
+            w = self.width()
+            if i > 10 and abs(w - last) < 1e-6:
+                break
+            last = w
+
+    def _touching(self, link: int) -> tuple[int, ...]:
+        points = pb.getContactPoints(bodyA=self.body, linkIndexA=link, physicsClientId=self.client)
+        return tuple(sorted({p[2] for p in points if p[2] != self.body and p[2] not in self.ignore}))
+
+    def close(self) -> GraspResult:
+        if self.held is not None:
+            raise RuntimeError("gripper already holds a part; open it first")
+        self._drive(0.0)
+        left, right = self._touching(self.fingers[0]), self._touching(self.fingers[1])
+        common = sorted(set(left) & set(right))
+        held = common[0] if common else None
+        if held is not None:
+            tcp = _link_pose(self.client, self.body, self.tcp_link)
+            obj = _base_pose(self.client, held)
+            rel = P.inverse(tcp) @ obj
+            pos, quat = P.to_xyz_quat(rel)
+            self._constraint = pb.createConstraint(
+                self.body,
+                self.tcp_link,
+                held,
+                -1,
+                pb.JOINT_FIXED,
+                [0, 0, 0],
+                pos,
+                [0, 0, 0],
+                parentFrameOrientation=quat,
+                physicsClientId=self.client,
+            )
+            pb.changeConstraint(self._constraint, maxForce=GRASP_FORCE_LIMIT, physicsClientId=self.client)
+            self.held = held
+        return GraspResult(held, self.width(), left, right)
+
+    def open(self) -> None:
+        if self._constraint is not None:
+            pb.removeConstraint(self._constraint, physicsClientId=self.client)
+        self._constraint, self.held = None, None
+        self._drive(FINGER_STROKE)
+
+    def reset_open(self) -> None:
+        """Fingers fully open at rest; only for building a scene."""
+        for j in self.fingers:
+            pb.resetJointState(self.body, j, FINGER_STROKE, 0.0, physicsClientId=self.client)
+            pb.setJointMotorControl2(
+                self.body,
+                j,
+                pb.POSITION_CONTROL,
+                targetPosition=FINGER_STROKE,
+                force=FINGER_FORCE,
+                maxVelocity=FINGER_SPEED,
+                physicsClientId=self.client,
+            )
+
+    def still_holding(self) -> bool:
+        """Both pads still touch the held part (a dropped part is not held, whatever the belief)."""
+        if self.held is None:
+            return False
+        return self.held in self._touching(self.fingers[0]) and self.held in self._touching(self.fingers[1])
+
+
+def _link_pose(client: int, body: int, link: int) -> np.ndarray:
+    s = pb.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=client)
+    return P.from_xyz_quat(s[4], s[5])
+
+
+def _base_pose(client: int, body: int) -> np.ndarray:
+    pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=client)
+    return P.from_xyz_quat(pos, quat)

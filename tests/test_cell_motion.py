@@ -1,0 +1,69 @@
+"""The cell's motion reaches where it is told, grasps only what both fingers touch, and inserts for real.
+
+Success is judged from simulator truth after release and a one-second wait.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.cell import Cell
+from app.scene import parse_scene
+from app.scripted import pick_and_insert
+from domains import pose as P
+from domains.buttons.catalogue import BOARDS, BUTTONS
+from skills.ik import UnreachableError
+from skills.scripted import DOWN
+
+SCENE = {
+    "seed": 1,
+    "objects": {
+        "board2": {"xy": [0.45, -0.15], "yaw": 0.3},
+        "board3": {"xy": [0.45, 0.12], "yaw": -0.4},
+        "red_button": {"xy": [0.36, -0.02], "yaw": 0.2},
+        "arrow_button": {"xy": [0.55, 0.0]},
+        "safety_button": {"xy": [0.35, 0.24]},
+    },
+}
+SLOTS = [s for b in BOARDS.values() for s in b.slot_names]
+
+
+@pytest.fixture
+def cell():
+    c = Cell(parse_scene(SCENE))
+    yield c
+    c.close()
+
+
+@pytest.mark.parametrize(("button", "slot"), list(zip([*BUTTONS, "red_button", "arrow_button"], SLOTS, strict=True)))
+def test_pick_from_table_and_insert_into_every_slot(cell, button, slot):
+    result = pick_and_insert(cell, button, slot)
+    assert result.picked, f"grasp of {button} missed"
+    assert result.seat.within(0.0015, np.radians(3.0)), result.seat
+    assert result.inserted
+    assert cell.held_object() is None
+
+
+def test_moves_end_within_one_millimetre(cell):
+    target = P.make((0.45, 0.0, 0.15), P.rot_z(0.7) @ DOWN)
+    result = cell.motion.move_to(target, "check")
+    dp, dr = P.error(cell.arm.tcp_pose(), target)
+    assert result.ok and dp < 1e-3 and dr < np.radians(0.5)
+    line = cell.motion.move_linear(P.make((0, 0, -0.1)) @ target, "down")
+    assert line.ok
+
+
+def test_closing_on_nothing_is_a_miss(cell):
+    cell.motion.move_to(P.make((0.45, -0.3, 0.05), DOWN), "empty table")
+    grasp = cell.gripper.close()
+    assert grasp.missed and grasp.held is None
+    assert grasp.width < 0.002
+    assert cell.held_object() is None
+
+
+def test_unreachable_target_leaves_the_robot_where_it_was(cell):
+    before = cell.arm.q()
+    with pytest.raises(UnreachableError, match="behind-the-moon"):
+        cell.motion.move_to(P.make((2.0, 0.0, 0.1), DOWN), "behind-the-moon")
+    assert np.allclose(cell.arm.q(), before, atol=1e-9)

@@ -7,6 +7,11 @@ import sys
 from pathlib import Path
 
 from app.scene import SceneError, load_scene, random_scene
+from app.teach import DemoError
+from domains.atoms import VocabularyError
+from domains.library import LibraryError
+from domains.planner import PlannerError
+from perception.plugin import PerceptionError
 
 
 def _scene(args):
@@ -41,6 +46,99 @@ def cmd_cell(args) -> int:
     return 0
 
 
+def _perception(args):
+    """The plugin asked for; `auto` is posenet when its extra and checkpoint are installed, else oracle."""
+    from perception.plugin import available, load
+
+    name = args.perception
+    options = {}
+    if name == "auto":
+        name, why = "oracle", "posenet is not installed"
+        if "posenet" in available():
+            try:
+                from perception.posenet.plugin import default_checkpoint
+
+                if default_checkpoint() is not None:
+                    name, why = "posenet", "posenet and its checkpoint are installed"
+                else:
+                    why = "posenet is installed but has no checkpoint"
+            except ImportError as exc:
+                why = f"posenet cannot be imported ({exc})"
+        print(f"perception: {name} ({why})")
+    if name == "oracle":
+        options = {"noise_mm": args.noise_mm, "noise_deg": args.noise_deg, "dropout": args.dropout, "seed": args.seed}
+    return load(name, **options)
+
+
+def cmd_teach(args) -> int:
+    from app.teach import describe, learn, load_demo, perform, save_recording, update_library
+    from domains.library import DOMAIN_DIR
+
+    folder = Path(args.domain_dir) if args.domain_dir else DOMAIN_DIR
+    perception = _perception(args)
+    learned = []
+    for demo_path in args.demo:
+        demo = load_demo(demo_path)
+        print(f"teach: {demo_path}: {len(demo.actions)} action(s) in scene seed {demo.scene.seed}")
+        recorded = perform(demo, perception)
+        out = Path(args.record_dir) / (Path(demo_path).stem + ".recording.yaml")
+        save_recording(out, demo, recorded)
+        print(f"  recording: {out}")
+        learned += learn(recorded)
+    actions = update_library(learned, folder, fresh=args.fresh)
+    print(f"domain: {folder / 'domain.pddl'} ({len(actions)} actions)")
+    for a in actions:
+        print(f"  {describe(a)}")
+    return 0
+
+
+def cmd_solve(args) -> int:
+    import json
+
+    from app.cell import Cell
+    from app.solve import parse_goals, solve
+    from domains import library
+    from domains.library import DOMAIN_DIR
+
+    scene = load_scene(args.scene) if args.scene else random_scene(args.seed, allow_side=False)
+    goals = parse_goals(args.goal, scene.object_names)
+    actions = library.load(Path(args.domain_dir) if args.domain_dir else DOMAIN_DIR)
+    perception = _perception(args)
+    with Cell(scene, gui=args.gui) as cell:
+        report = solve(
+            cell, actions, goals, perception, planner=args.planner, max_replans=args.max_replans, tree_png=args.tree_png
+        )
+    if report.planner_note:
+        print(f"planner: {report.planner} ({report.planner_note})")
+    print("initial state: " + ", ".join(report.initial_state))
+    for i, p in enumerate(report.plans):
+        print(f"plan {i + 1}: " + (" -> ".join(p) if p else "(empty: the goal already holds)"))
+    print(report.tree)
+    for entry in report.log:
+        print(f"  [{entry['status']:7s}] {entry['node']}: {entry['detail']}")
+    print("final state (perceived): " + ", ".join(report.final_state))
+    print(
+        "goals in simulator truth: "
+        + ", ".join(f"{g}={'yes' if ok else 'NO'}" for g, ok in report.goals_in_truth.items())
+    )
+    print(
+        f"result: {report.status}, {report.replans} re-plan(s), {report.wall_seconds:.1f} s wall, "
+        f"{report.sim_seconds:.1f} s simulated"
+    )
+    if args.tree_png:
+        print(
+            f"tree: {args.tree_png}" if Path(args.tree_png).exists() else "tree: PNG skipped (graphviz `dot` missing)"
+        )
+    if args.report:
+        out = Path(args.report)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_name(out.name + ".tmp")
+        tmp.write_text(json.dumps(report.to_dict(), indent=2, default=float) + "\n")
+        tmp.replace(out)
+        print(f"report: {out}")
+    return 0 if report.success else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="teachcell", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -55,6 +153,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--snapshot", help="write the cell camera's image (PNG) here")
     p.add_argument("--save-scene", help="write the scene description (YAML) here")
     p.set_defaults(func=cmd_cell)
+
+    def perception_args(p, default: str):
+        p.add_argument(
+            "--perception", default=default, help=f"perception plugin: oracle, posenet, or auto (default {default})"
+        )
+        p.add_argument("--noise-mm", type=float, default=0.0, help="oracle: pose noise sigma, mm")
+        p.add_argument("--noise-deg", type=float, default=0.0, help="oracle: rotation noise sigma, degrees")
+        p.add_argument("--dropout", type=float, default=0.0, help="oracle: probability a detection is dropped")
+        p.add_argument("--domain-dir", help="folder of skills.yaml and domain.pddl (default domains/buttons)")
+
+    p = sub.add_parser("teach", help="carry out demonstrations and learn PDDL actions from them")
+    p.add_argument("--demo", action="append", required=True, help="demo YAML file (repeatable)")
+    p.add_argument("--fresh", action="store_true", help="replace the learned actions instead of adding to them")
+    p.add_argument("--record-dir", default="out/teach", help="where recordings go (default out/teach)")
+    p.add_argument("--seed", type=int, default=0, help="seed for perception noise (default 0)")
+    perception_args(p, "oracle")
+    p.set_defaults(func=cmd_teach)
+
+    p = sub.add_parser("solve", help="perceive, plan with the learned actions, and execute a goal")
+    p.add_argument(
+        "--goal", action="append", default=[], help="goal atom, e.g. 'is_button_in_slot(red_button, board3_slot2)'"
+    )
+    scene_args(p)
+    perception_args(p, "auto")
+    p.add_argument("--planner", default="pyperplan", help="pyperplan (default) or fast-downward-opt (extra [fd])")
+    p.add_argument("--max-replans", type=int, default=3, help="re-plans allowed after a failed action (default 3)")
+    p.add_argument("--report", help="write the JSON report here")
+    p.add_argument("--tree-png", help="write the behaviour tree as PNG here (needs graphviz)")
+    p.set_defaults(func=cmd_solve)
     return parser
 
 
@@ -62,6 +189,6 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except SceneError as exc:
+    except (SceneError, VocabularyError, DemoError, LibraryError, PerceptionError, PlannerError) as exc:
         print(f"teachcell: error: {exc}", file=sys.stderr)
         return 2

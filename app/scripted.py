@@ -9,13 +9,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from app.cell import Cell
+from app.judge import SEATED_POSITION, SEATED_TILT
 from domains import pose as P
 from domains.buttons.catalogue import BUTTONS
 from domains.objects import SeatError, seat_error
 from skills.scripted import insert, insertion_tcp, pick, top_down_tcp
-
-SEATED_POSITION = 0.0015  # m
-SEATED_TILT_DEG = 3.0
 
 
 @dataclass(frozen=True)
@@ -27,9 +25,7 @@ class EpisodeResult:
 
     @property
     def inserted(self) -> bool:
-        import numpy as np
-
-        return self.seat is not None and self.seat.within(SEATED_POSITION, np.radians(SEATED_TILT_DEG))
+        return self.seat is not None and self.seat.within(SEATED_POSITION, SEATED_TILT)
 
 
 def pick_and_insert(cell: Cell, button: str, slot: str) -> EpisodeResult:

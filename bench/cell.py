@@ -38,12 +38,18 @@ def episode(seed: int) -> dict:
             slot = free.pop(0)
             t = time.perf_counter()
             r = pick_and_insert(cell, p.name, slot)
-            trials.append({
-                "button": p.name, "slot": slot, "picked": r.picked, "inserted": r.inserted,
-                "seat_mm": None if r.seat is None else r.seat.distance * 1000,
-                "tilt_deg": None if r.seat is None else float(np.degrees(r.seat.tilt)),
-                "wall_s": time.perf_counter() - t, "sim_s": cell.sim_time,
-            })
+            trials.append(
+                {
+                    "button": p.name,
+                    "slot": slot,
+                    "picked": r.picked,
+                    "inserted": r.inserted,
+                    "seat_mm": None if r.seat is None else r.seat.distance * 1000,
+                    "tilt_deg": None if r.seat is None else float(np.degrees(r.seat.tilt)),
+                    "wall_s": time.perf_counter() - t,
+                    "sim_s": cell.sim_time,
+                }
+            )
     return {"seed": seed, "build_s": build, "trials": trials}
 
 
@@ -65,8 +71,13 @@ def micro() -> dict:
             cell.render()
         render_ms = (time.perf_counter() - t) / 5 * 1000
         rng = np.random.default_rng(0)
-        targets = [P.make((rng.uniform(0.3, 0.6), rng.uniform(-0.25, 0.25), rng.uniform(0.03, 0.2)),
-                          P.rot_z(rng.uniform(-np.pi, np.pi)) @ DOWN) for _ in range(100)]
+        targets = [
+            P.make(
+                (rng.uniform(0.3, 0.6), rng.uniform(-0.25, 0.25), rng.uniform(0.03, 0.2)),
+                P.rot_z(rng.uniform(-np.pi, np.pi)) @ DOWN,
+            )
+            for _ in range(100)
+        ]
         q = np.array([0.0, 0.3, 1.8, 0.0, 1.0, 0.0])
         t = time.perf_counter()
         for target in targets:
@@ -94,9 +105,12 @@ def main() -> None:
         "episode_wall_s_mean": float(np.mean([t["wall_s"] for t in trials])) if trials else None,
         "seat_error_mm_mean": float(np.mean([t["seat_mm"] for t in picked])) if picked else None,
         "config": {
-            "grasp_force_limit_N": GRASP_FORCE_LIMIT, "hole_radial_clearance_mm": HOLE_CLEARANCE * 1000,
-            "hole_chamfer_mm": HOLE_CHAMFER * 1000, "seated_within": "1.5 mm, 3 deg",
-            "scenes": "random_scene(seed, allow_side=False), seeds 0..N-1", "workers": args.workers,
+            "grasp_force_limit_N": GRASP_FORCE_LIMIT,
+            "hole_radial_clearance_mm": HOLE_CLEARANCE * 1000,
+            "hole_chamfer_mm": HOLE_CHAMFER * 1000,
+            "seated_within": "1.5 mm, 3 deg",
+            "scenes": "random_scene(seed, allow_side=False), seeds 0..N-1",
+            "workers": args.workers,
         },
         "machine": machine(),
     }

@@ -182,3 +182,10 @@ def marker_files(marker_id: int, size: float) -> tuple[Path, Path, float]:
         uvs = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
         write_obj(obj, verts, np.array([[0, 1, 2], [0, 2, 3]]), uvs)
     return obj, png, printed
+
+
+def model_points(spec: ButtonSpec | BoardSpec, n: int = 500, seed: int = 0) -> np.ndarray:
+    """`n` points on the object's surface (object frame, metres), the model points of pose metrics."""
+    mesh = button_mesh(spec) if isinstance(spec, ButtonSpec) else board_mesh(spec)
+    points, _ = trimesh.sample.sample_surface(mesh, n, seed=seed)
+    return np.asarray(points)

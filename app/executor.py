@@ -1,0 +1,131 @@
+"""The cell as the behaviour tree's executor: perception in, re-targeted moves and gripper commands out.
+
+Moves are re-targeted from the taught relative pose onto the reference object's pose as perceived at
+the last perception; what the robot believes it holds is what the action meant to grasp, confirmed by
+the finger width; nothing here reads a simulator pose except through the oracle plugin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.cell import Cell
+from domains import pose as P
+from domains.buttons.catalogue import BOARDS, BUTTONS, slot_board
+from domains.learn import WORLD, Move
+from perception.plugin import Detection, Observation, Perception
+from perception.scene import MIN_HELD_WIDTH, SceneManager
+from skills.ik import UnreachableError
+
+
+def retarget(ref_pose: np.ndarray, relative: np.ndarray, symmetric: bool, world_yaw: float) -> np.ndarray:
+    """Tool target = reference pose x taught relative pose.
+
+    For a reference that is symmetric about its z axis (a button), its perceived yaw carries no
+    information, so the reference is turned about its own axis until the tool's heading matches the
+    heading it had when taught: the same grasp, with no needless wrist turn.
+    """
+    target = ref_pose @ relative
+    if not symmetric:
+        return target
+    turn = world_yaw - P.yaw(target)
+    spun = ref_pose @ P.make(rotation=P.rot_z(turn)) @ relative
+    # The tool heading responds to the spin exactly only for an upright reference; one refinement fixes tilt.
+    turn += world_yaw - P.yaw(spun)
+    return ref_pose @ P.make(rotation=P.rot_z(turn)) @ relative
+
+
+@dataclass
+class CellExecutor:
+    cell: Cell
+    perception: Perception
+    scene: SceneManager
+    believed_held: str | None = None
+    detections: list[Detection] = field(default_factory=list)
+    perceptions: int = 0
+    events: list[dict] = field(default_factory=list)
+    _fresh: bool = False
+    _state: frozenset = frozenset()
+
+    # -- perception ---------------------------------------------------------------------------
+    def observation(self, with_image: bool) -> Observation:
+        frame = self.cell.render() if with_image else None
+        return Observation(
+            inventory=tuple(self.cell.scene.object_names),
+            image=None if frame is None else frame.rgb,
+            intrinsics=self.cell.scene.camera.intrinsics,
+            camera_pose=self.cell.camera_pose,
+            joint_angles=self.cell.arm.q(),
+            finger_width=self.cell.gripper.width(),
+            believed_held=self.believed_held,
+            time=self.cell.sim_time,
+        )
+
+    def perceive(self) -> frozenset:
+        """State from fresh perception; cached until the robot next moves (the world is static meanwhile)."""
+        if self._fresh:
+            return self._state
+        needs_image = not self.perception.uses_simulator_truth
+        obs = self.observation(with_image=needs_image)
+        truth = self.cell if self.perception.uses_simulator_truth else None
+        self.detections = self.perception.perceive(obs, truth)
+        if self.believed_held is not None and obs.finger_width < MIN_HELD_WIDTH:
+            self.events.append({"event": "lost grasp", "object": self.believed_held})
+            self.believed_held = None
+        self._state = self.scene.state(self.detections, self.believed_held, obs.finger_width)
+        self._fresh = True
+        self.perceptions += 1
+        return self._state
+
+    def perceived_pose(self, name: str) -> np.ndarray | None:
+        if name in BUTTONS or name in BOARDS:
+            for d in self.detections:
+                if d.name == name:
+                    return d.pose
+            return None
+        board = slot_board(name)
+        board_pose = self.perceived_pose(board.name)
+        return None if board_pose is None else board.slot_poses(board_pose)[name]
+
+    # -- acting -------------------------------------------------------------------------------
+    def move(self, step: Move, bindings: dict[str, str], label: str) -> str | None:
+        ref = bindings.get(step.ref, step.ref)
+        if ref == WORLD:
+            target = step.relative
+        else:
+            # Poses as perceived at the action's start (its precondition check): a held reference moves
+            # with the tool, and the taught motion was recorded against where it stood.
+            ref_pose = self.perceived_pose(ref)
+            if ref_pose is None:
+                return f"{label}: reference {ref} is not perceived"
+            target = retarget(ref_pose, step.relative, ref in BUTTONS, step.world_yaw)
+        self._fresh = False
+        try:
+            if step.mode == "linear":
+                result = self.cell.motion.move_linear(target, label)
+            else:
+                result = self.cell.motion.move_to(target, label)
+        except (UnreachableError, ValueError) as exc:
+            return str(exc)
+        self.events.append({"event": "move", "label": label, "error_mm": result.position_error * 1000})
+        if not result.ok:
+            return (
+                f"{label}: ended {result.position_error * 1000:.1f} mm / "
+                f"{np.degrees(result.rotation_error):.2f} deg from its target"
+            )
+        return None
+
+    def gripper(self, command: str, expect: str | None) -> str | None:
+        self._fresh = False
+        if command == "open":
+            self.cell.gripper.open()
+            self.believed_held = None
+            return None
+        grasp = self.cell.gripper.close()
+        if grasp.width < MIN_HELD_WIDTH:
+            self.events.append({"event": "grasp miss", "expected": expect, "width_mm": grasp.width * 1000})
+            return f"grasp missed: the fingers closed to {grasp.width * 1000:.1f} mm with nothing between them"
+        self.believed_held = expect
+        return None

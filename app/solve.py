@@ -1,0 +1,153 @@
+"""Solving: perceive -> initial state -> plan -> validated plan -> behaviour tree -> tick -> judge.
+
+When an action's effects are not seen after it ran (a missed grasp, a jam, a part knocked away), its
+subtree fails; the cell is perceived again and a new plan is made from what is actually there, a
+bounded number of times. Success is what the simulator shows at the end, not what the tree believes.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+from py_trees.common import Status
+
+from app.cell import HOME_Q, Cell
+from app.executor import CellExecutor
+from app.judge import truth_state
+from domains.atoms import Atom, VocabularyError, format_state
+from domains.buttons.predicates import vocabulary
+from domains.learn import LearnedAction
+from domains.planner import plan
+from perception.plugin import Perception
+from perception.scene import SceneManager
+from skills.trajectory import point_to_point
+from skills.trees import ascii_tree, plan_tree, render_png, setup_tree, tick_to_end
+
+DEFAULT_MAX_REPLANS = 3
+
+
+@dataclass
+class SolveReport:
+    success: bool
+    status: str  # "success", "unsolvable", "failed", "invalid-plan"
+    goals: list[str]
+    plan: list[str]
+    plans: list[list[str]]
+    replans: int
+    initial_state: list[str]
+    final_state: list[str]  # as perceived at the end
+    truth_state: list[str]  # simulator truth at the end
+    goals_in_truth: dict[str, bool]
+    perception: str
+    planner: str
+    planner_note: str
+    plan_seconds: list[float]
+    wall_seconds: float
+    sim_seconds: float
+    perceptions: int
+    log: list[dict] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+    tree: str = ""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def parse_goals(texts: list[str], objects: list[str]) -> list[Atom]:
+    """Goal strings against the scene's vocabulary; any error is one line listing what is known."""
+    if not texts:
+        raise VocabularyError("no goal given; e.g. --goal 'is_button_in_slot(red_button, board3_slot2)'")
+    vocab = vocabulary(objects)
+    return [vocab.parse(t) for t in texts]
+
+
+def go_home(cell: Cell) -> None:
+    """Back to the tucked home configuration (joint move), out of the workspace."""
+    traj = point_to_point(cell.arm.q(), HOME_Q, cell.kin.velocity_limit * 0.5, 4.0, 40.0)
+    cell.arm.execute(traj)
+
+
+def solve(
+    cell: Cell,
+    actions: list[LearnedAction],
+    goals: list[Atom],
+    perception: Perception,
+    planner: str = "pyperplan",
+    max_replans: int = DEFAULT_MAX_REPLANS,
+    scene_manager: SceneManager | None = None,
+    tree_png: str | None = None,
+) -> SolveReport:
+    t0 = time.perf_counter()
+    sim0 = cell.sim_time
+    vocab = vocabulary(cell.scene.object_names)
+    by_name = {a.schema.name: a for a in actions}
+    schemas = [a.schema for a in actions]
+    executor = CellExecutor(cell, perception, scene_manager or SceneManager(cell.scene.object_names))
+    log: list[dict] = []
+    plans: list[list[str]] = []
+    plan_seconds: list[float] = []
+    initial = executor.perceive()
+    status, note, tree_text, replans = "failed", "", "", 0
+    for attempt in range(max_replans + 1):
+        state = executor.perceive()
+        result = plan(schemas, vocab, state, goals, planner)
+        note = result.note
+        plan_seconds.append(result.seconds)
+        if not result.solved:
+            status = "unsolvable"
+            log.append(
+                {
+                    "node": "planner",
+                    "status": "FAILURE",
+                    "detail": f"no plan reaches {', '.join(map(str, goals))} from the perceived state",
+                }
+            )
+            break
+        if not result.validated:
+            status = "invalid-plan"
+            break
+        plans.append([str(s) for s in result.steps])
+        log.append({"node": "planner", "status": "SUCCESS", "detail": f"attempt {attempt + 1}: {plans[-1]}"})
+        root = plan_tree(by_name, result.steps)
+        setup_tree(root, executor, log)
+        outcome = tick_to_end(root)
+        tree_text = ascii_tree(root)
+        if tree_png:
+            render_png(root, tree_png)
+        if outcome == Status.SUCCESS:
+            status = "success"
+            break
+        if attempt < max_replans:
+            replans += 1
+            executor._fresh = False
+    go_home(cell)
+    executor._fresh = False
+    final = executor.perceive()
+    truth = truth_state(cell)
+    in_truth = {str(g): g in truth for g in goals}
+    success = status == "success" and all(in_truth.values())
+    if status == "success" and not success:
+        status = "failed"  # the tree believed it; the simulator does not show it
+    return SolveReport(
+        success=success,
+        status=status,
+        goals=[str(g) for g in goals],
+        plan=plans[0] if plans else [],
+        plans=plans,
+        replans=replans,
+        initial_state=format_state(initial),
+        final_state=format_state(final),
+        truth_state=format_state(truth),
+        goals_in_truth=in_truth,
+        perception=perception.name,
+        planner=planner,
+        planner_note=note,
+        plan_seconds=plan_seconds,
+        wall_seconds=time.perf_counter() - t0,
+        sim_seconds=cell.sim_time - sim0,
+        perceptions=executor.perceptions,
+        log=log,
+        events=executor.events,
+        tree=tree_text,
+    )

@@ -1,0 +1,125 @@
+"""The scene manager: detections -> symbolic state, shared by every perception plugin.
+
+A button is in a slot when its distance to the slot's seated pose is under a threshold and the
+double-check holds: the button's nearest slot is that slot and the slot's nearest button is that
+button. Distances are centre-to-centre (CC: button centre to seated centre) or the symmetric average
+distance (AD-S: mean distance from the model points at the seated pose to the nearest model point at
+the detected pose, computed with a KD-tree). Gripper atoms come from the robot's own signals: what the
+executor believes it picked, confirmed by the finger width.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from domains.atoms import Atom
+from domains.buttons.catalogue import BOARDS, BUTTONS, GRIPPER
+from domains.meshes import model_points
+from perception.plugin import Detection
+
+METRICS = ("cc", "ads")
+DEFAULT_THRESHOLD = {"cc": 0.010, "ads": 0.010}  # m; tight, for execution (the PR sweep explores more)
+MIN_HELD_WIDTH = 0.004  # m: below this the pads have closed on nothing
+UPRIGHT_TILT = np.radians(30)
+TABLE_HEIGHT_TOLERANCE = 0.004  # m; a seated button stands 6 mm higher than one on the table
+
+
+@cache
+def _points(name: str) -> np.ndarray:
+    return model_points(BUTTONS[name], 500, seed=0)
+
+
+@cache
+def _tree(name: str) -> cKDTree:
+    return cKDTree(_points(name))
+
+
+def ads_distance(button: str, pose: np.ndarray, target: np.ndarray) -> float:
+    """Symmetric average distance between the button's model at `pose` and at `target` (m)."""
+    rel = np.linalg.solve(pose, target)  # target expressed in the detected pose's frame
+    pts = _points(button) @ rel[:3, :3].T + rel[:3, 3]
+    d, _ = _tree(button).query(pts)
+    return float(d.mean())
+
+
+def cc_distance(pose: np.ndarray, target: np.ndarray) -> float:
+    return float(np.linalg.norm(pose[:3, 3] - target[:3, 3]))
+
+
+@dataclass(frozen=True)
+class SlotAssignment:
+    button: str
+    slot: str
+    distance: float
+
+
+class SceneManager:
+    def __init__(self, inventory: list[str] | tuple[str, ...], metric: str = "cc", threshold: float | None = None):
+        if metric not in METRICS:
+            raise ValueError(f"unknown slot metric {metric!r}; valid: {', '.join(METRICS)}")
+        self.inventory = tuple(inventory)
+        self.metric = metric
+        self.threshold = DEFAULT_THRESHOLD[metric] if threshold is None else threshold
+
+    def distances(self, detections: list[Detection]) -> dict[tuple[str, str], float]:
+        """Distance of every detected (named) button to every slot of every detected board."""
+        poses = {d.name: d.pose for d in detections if d.name}
+        out = {}
+        for board in (b for b in BOARDS if b in poses):
+            for slot, slot_pose in BOARDS[board].slot_poses(poses[board]).items():
+                for button in (b for b in BUTTONS if b in poses):
+                    seated = BUTTONS[button].seated_pose(slot_pose)
+                    if self.metric == "cc":
+                        out[(button, slot)] = cc_distance(poses[button], seated)
+                    else:
+                        out[(button, slot)] = ads_distance(button, poses[button], seated)
+        return out
+
+    def assignments(self, detections: list[Detection], exclude: tuple[str, ...] = ()) -> list[SlotAssignment]:
+        """Button-slot pairs under the threshold that pick each other as nearest (the double-check)."""
+        dist = {k: v for k, v in self.distances(detections).items() if k[0] not in exclude}
+        out = []
+        for (button, slot), d in dist.items():
+            if d >= self.threshold:
+                continue
+            nearest_slot = min((v, s) for (b, s), v in dist.items() if b == button)[1]
+            nearest_button = min((v, b) for (b, s), v in dist.items() if s == slot)[1]
+            if nearest_slot == slot and nearest_button == button:
+                out.append(SlotAssignment(button, slot, d))
+        return sorted(out, key=lambda a: a.slot)
+
+    def state(
+        self, detections: list[Detection], believed_held: str | None = None, finger_width: float = 0.0
+    ) -> frozenset:
+        """The symbolic state. Buttons neither held, slotted nor upright on the table get no location
+        atom: a button on its side is not something the taught top-down skills can pick."""
+        atoms: set[Atom] = set()
+        held = believed_held if believed_held is not None and finger_width >= MIN_HELD_WIDTH else None
+        if held is None:
+            atoms.add(Atom("is_gripper_empty", (GRIPPER,)))
+        else:
+            atoms.add(Atom("is_grasped", (held, GRIPPER)))
+        poses = {d.name: d.pose for d in detections if d.name}
+        slotted = {a.button: a.slot for a in self.assignments(detections, exclude=(held,) if held else ())}
+        for board in (b for b in self.inventory if b in BOARDS and b in poses):
+            for slot in BOARDS[board].slot_names:
+                if slot not in slotted.values():
+                    atoms.add(Atom("is_slot_empty", (slot,)))
+        for button in (b for b in self.inventory if b in BUTTONS and b in poses):
+            if button == held:
+                continue
+            if button in slotted:
+                atoms.add(Atom("is_button_in_slot", (button, slotted[button])))
+            elif self._upright_on_table(button, poses[button]):
+                atoms.add(Atom("is_on_table", (button,)))
+        return frozenset(atoms)
+
+    @staticmethod
+    def _upright_on_table(button: str, pose: np.ndarray) -> bool:
+        """Standing on its stem on the table plane (z = 0): not tilted over, not raised on a board."""
+        upright = np.arccos(np.clip(pose[2, 2], -1, 1)) < UPRIGHT_TILT
+        return bool(upright and abs(pose[2, 3] - BUTTONS[button].height / 2) < TABLE_HEIGHT_TOLERANCE)

@@ -144,7 +144,8 @@ def learn_action(
 
 def merge(actions: list[LearnedAction]) -> list[LearnedAction]:
     """Actions with the same schema become one (the first demo's name and motion, demos counted);
-    distinct schemas that share a name are renamed with a suffix so the domain stays well-formed."""
+    distinct schemas that share a name are renamed with a suffix so the domain stays well-formed.
+    The result is sorted by name."""
     merged: dict[tuple, LearnedAction] = {}
     for act in actions:
         key = act.schema.key
@@ -165,4 +166,4 @@ def merge(actions: list[LearnedAction]) -> list[LearnedAction]:
                 ActionSchema(name, s.parameters, s.preconditions, s.add, s.delete, s.cost), act.steps, act.demos
             )
         out.append(act)
-    return out
+    return sorted(out, key=lambda a: a.schema.name)  # the domain must not depend on the order demos came in

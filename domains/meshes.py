@@ -19,7 +19,10 @@ import trimesh
 
 from domains.objects import BoardSpec, ButtonSpec
 
-SECTIONS = 64
+SECTIONS = 64  # facets of a button's surface of revolution
+HOLE_SECTIONS = 64  # facets of a board's hole; the polygon circumscribes the nominal circle so the
+# stated clearance is the smallest clearance anywhere around the hole. (Fewer facets do not make a
+# seated button cheaper: pybullet's cylinder-vs-trimesh test costs about 0.8 ms a step either way.)
 TEXTURE_PX = 256
 MARKER_PX = 240  # black part of the marker in the texture, pixels
 MARKER_DICT = cv2.aruco.DICT_4X4_50
@@ -59,8 +62,8 @@ def write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarr
     return path
 
 
-def _revolve(profile: list[tuple[float, float]]) -> trimesh.Trimesh:
-    return trimesh.creation.revolve(np.asarray(profile, float), sections=SECTIONS)
+def _revolve(profile: list[tuple[float, float]], sections: int = SECTIONS) -> trimesh.Trimesh:
+    return trimesh.creation.revolve(np.asarray(profile, float), sections=sections)
 
 
 def board_mesh(spec: BoardSpec) -> trimesh.Trimesh:
@@ -138,7 +141,7 @@ def _face_uvs(spec: ButtonSpec, mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.n
 
 def board_files(spec: BoardSpec) -> Path:
     """OBJ of the board, used as both the static concave collision mesh and the visual."""
-    path = cache_dir() / f"{spec.name}_{_key(astuple(spec), SECTIONS)}.obj"
+    path = cache_dir() / f"{spec.name}_{_key(astuple(spec), HOLE_SECTIONS, 'circumscribed')}.obj"
     if not path.exists():
         mesh = board_mesh(spec)
         write_obj(path, mesh.vertices, mesh.faces)

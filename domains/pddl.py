@@ -106,8 +106,28 @@ def domain_pddl(schemas: list[ActionSchema], vocab: Vocabulary) -> str:
     no_objects = Vocabulary(vocab.type_parents, vocab.predicates, {})
     built = build_problem(schemas, no_objects, name="buttons_problem")
     built.problem.name = DOMAIN_NAME
-    return PDDLWriter(built.problem).get_domain()
+    return _sorted_types(PDDLWriter(built.problem).get_domain())
 
 
-def problem_pddl(built: BuiltProblem) -> str:
-    return PDDLWriter(built.problem).get_problem()
+def _sorted_types(text: str) -> str:
+    """Sort the names on each `(:types` line: the writer emits sibling types in hash-set order, which
+    changes between runs and would make the shipped domain file differ from a fresh `teach`."""
+    out, in_types = [], False
+    for line in text.splitlines():
+        if line.strip().startswith("(:types"):
+            in_types = True
+        elif in_types and line.strip() == ")":
+            in_types = False
+        elif in_types and " - " in line:
+            names, parent = line.strip().split(" - ")
+            indent = line[: len(line) - len(line.lstrip())]
+            line = f"{indent}{' '.join(sorted(names.split()))} - {parent}"
+        out.append(line)
+    return "\n".join(out) + ("\n" if text.endswith("\n") else "")
+
+
+def problem_pddl(built: BuiltProblem) -> tuple[str, str]:
+    """(domain, problem) PDDL of one problem, written together so their names agree: the writer
+    renames an object that shares its type's name (`gripper`), in both files alike."""
+    writer = PDDLWriter(built.problem)
+    return writer.get_domain(), writer.get_problem()

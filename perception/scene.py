@@ -24,13 +24,14 @@ from perception.plugin import Detection
 METRICS = ("cc", "ads")
 DEFAULT_THRESHOLD = {"cc": 0.010, "ads": 0.010}  # m; tight, for execution (the PR sweep explores more)
 MIN_HELD_WIDTH = 0.004  # m: below this the pads have closed on nothing
+MODEL_POINTS = 2000  # surface samples for AD-S: at 500 the sampling alone reads 1.4 mm for a perfect pose
 UPRIGHT_TILT = np.radians(30)
 TABLE_HEIGHT_TOLERANCE = 0.004  # m; a seated button stands 6 mm higher than one on the table
 
 
 @cache
 def _points(name: str) -> np.ndarray:
-    return model_points(BUTTONS[name], 500, seed=0)
+    return model_points(BUTTONS[name], MODEL_POINTS, seed=0)
 
 
 @cache

@@ -1,8 +1,8 @@
 (define (domain buttons-domain)
  (:requirements :strips :typing :action-costs)
  (:types
-    gripper button slot - object
-    smallbutton largebutton - button
+    button gripper slot - object
+    largebutton smallbutton - button
  )
  (:predicates 
              (is_gripper_empty ?gripper - gripper)
@@ -14,10 +14,10 @@
  (:functions 
              (total-cost)
  )
- (:action pick_small
-  :parameters ( ?smallbutton - smallbutton ?gripper - gripper)
-  :precondition (and (is_gripper_empty ?gripper) (is_on_table ?smallbutton))
-  :effect (and (is_grasped ?smallbutton ?gripper) (not (is_gripper_empty ?gripper)) (not (is_on_table ?smallbutton)) (increase (total-cost) 50)))
+ (:action insert_large
+  :parameters ( ?largebutton - largebutton ?slot - slot ?gripper - gripper)
+  :precondition (and (is_grasped ?largebutton ?gripper) (is_slot_empty ?slot))
+  :effect (and (is_button_in_slot ?largebutton ?slot) (is_gripper_empty ?gripper) (not (is_grasped ?largebutton ?gripper)) (not (is_slot_empty ?slot)) (increase (total-cost) 50)))
  (:action insert_small
   :parameters ( ?smallbutton - smallbutton ?slot - slot ?gripper - gripper)
   :precondition (and (is_grasped ?smallbutton ?gripper) (is_slot_empty ?slot))
@@ -26,10 +26,10 @@
   :parameters ( ?largebutton - largebutton ?gripper - gripper)
   :precondition (and (is_gripper_empty ?gripper) (is_on_table ?largebutton))
   :effect (and (is_grasped ?largebutton ?gripper) (not (is_gripper_empty ?gripper)) (not (is_on_table ?largebutton)) (increase (total-cost) 50)))
- (:action insert_large
-  :parameters ( ?largebutton - largebutton ?slot - slot ?gripper - gripper)
-  :precondition (and (is_grasped ?largebutton ?gripper) (is_slot_empty ?slot))
-  :effect (and (is_button_in_slot ?largebutton ?slot) (is_gripper_empty ?gripper) (not (is_grasped ?largebutton ?gripper)) (not (is_slot_empty ?slot)) (increase (total-cost) 50)))
+ (:action pick_small
+  :parameters ( ?smallbutton - smallbutton ?gripper - gripper)
+  :precondition (and (is_gripper_empty ?gripper) (is_on_table ?smallbutton))
+  :effect (and (is_grasped ?smallbutton ?gripper) (not (is_gripper_empty ?gripper)) (not (is_on_table ?smallbutton)) (increase (total-cost) 50)))
  (:action take_out_small
   :parameters ( ?smallbutton - smallbutton ?gripper - gripper ?slot - slot)
   :precondition (and (is_button_in_slot ?smallbutton ?slot) (is_gripper_empty ?gripper))

@@ -1,62 +1,65 @@
 version: 1
 actions:
-- name: pick_small
+- name: insert_large
   cost: 50
   demos: 1
   parameters:
-  - - ?smallbutton
-    - SmallButton
+  - - ?largebutton
+    - LargeButton
+  - - ?slot
+    - Slot
   - - ?gripper
     - Gripper
   preconditions:
-  - is_gripper_empty(?gripper)
-  - is_on_table(?smallbutton)
+  - is_grasped(?largebutton, ?gripper)
+  - is_slot_empty(?slot)
   add:
-  - is_grasped(?smallbutton, ?gripper)
-  delete:
+  - is_button_in_slot(?largebutton, ?slot)
   - is_gripper_empty(?gripper)
-  - is_on_table(?smallbutton)
+  delete:
+  - is_grasped(?largebutton, ?gripper)
+  - is_slot_empty(?slot)
   steps:
   - move:
-      ref: ?smallbutton
+      ref: ?slot
       mode: joint
-      world_yaw: 2.11e-05
+      world_yaw: 0.2500271
       xyz:
-      - -4.0e-07
-      - -2.8e-06
-      - 0.0729983
+      - -1.7e-06
+      - -1.0e-07
+      - 0.0749998
       quat_xyzw:
       - 1.0
-      - -3.52e-06
-      - -1.13e-06
-      - 1.63e-06
+      - 1.353e-05
+      - -4.31e-06
+      - -1.9e-07
   - move:
-      ref: ?smallbutton
+      ref: ?slot
       mode: linear
-      world_yaw: 2.71e-05
+      world_yaw: 0.249972
       xyz:
-      - -6.2e-06
-      - 0.0
-      - 0.0130013
+      - -7.1e-06
+      - 1.66e-05
+      - 0.0149995
       quat_xyzw:
       - 1.0
-      - -5.0e-07
-      - -1.44e-06
-      - 4.1e-07
-  - close
+      - -1.399e-05
+      - -4.07e-06
+      - -2.991e-05
+  - open
   - move:
-      ref: ?smallbutton
+      ref: ?slot
       mode: linear
-      world_yaw: -7.01e-05
+      world_yaw: 0.2499989
       xyz:
-      - -7.0e-07
-      - 1.77e-05
-      - 0.0730001
+      - -4.6e-06
+      - 2.9e-06
+      - 0.0750009
       quat_xyzw:
       - 1.0
-      - -4.911e-05
-      - 1.951e-05
-      - -4.01e-05
+      - -5.3e-07
+      - -2.37e-06
+      - -6.1e-07
 - name: insert_small
   cost: 50
   demos: 2
@@ -174,66 +177,63 @@ actions:
       - -7.7e-07
       - -4.88e-06
       - 3.39e-06
-- name: insert_large
+- name: pick_small
   cost: 50
   demos: 1
   parameters:
-  - - ?largebutton
-    - LargeButton
-  - - ?slot
-    - Slot
+  - - ?smallbutton
+    - SmallButton
   - - ?gripper
     - Gripper
   preconditions:
-  - is_grasped(?largebutton, ?gripper)
-  - is_slot_empty(?slot)
-  add:
-  - is_button_in_slot(?largebutton, ?slot)
   - is_gripper_empty(?gripper)
+  - is_on_table(?smallbutton)
+  add:
+  - is_grasped(?smallbutton, ?gripper)
   delete:
-  - is_grasped(?largebutton, ?gripper)
-  - is_slot_empty(?slot)
+  - is_gripper_empty(?gripper)
+  - is_on_table(?smallbutton)
   steps:
   - move:
-      ref: ?slot
+      ref: ?smallbutton
       mode: joint
-      world_yaw: 0.2500271
+      world_yaw: 2.11e-05
       xyz:
-      - -1.7e-06
-      - -1.0e-07
-      - 0.0749998
+      - -4.0e-07
+      - -2.8e-06
+      - 0.0729983
       quat_xyzw:
       - 1.0
-      - 1.353e-05
-      - -4.31e-06
-      - -1.9e-07
+      - -3.52e-06
+      - -1.13e-06
+      - 1.63e-06
   - move:
-      ref: ?slot
+      ref: ?smallbutton
       mode: linear
-      world_yaw: 0.249972
+      world_yaw: 2.71e-05
       xyz:
-      - -7.1e-06
-      - 1.66e-05
-      - 0.0149995
+      - -6.2e-06
+      - 0.0
+      - 0.0130013
       quat_xyzw:
       - 1.0
-      - -1.399e-05
-      - -4.07e-06
-      - -2.991e-05
-  - open
+      - -5.0e-07
+      - -1.44e-06
+      - 4.1e-07
+  - close
   - move:
-      ref: ?slot
+      ref: ?smallbutton
       mode: linear
-      world_yaw: 0.2499989
+      world_yaw: -7.01e-05
       xyz:
-      - -4.6e-06
-      - 2.9e-06
-      - 0.0750009
+      - -7.0e-07
+      - 1.77e-05
+      - 0.0730001
       quat_xyzw:
       - 1.0
-      - -5.3e-07
-      - -2.37e-06
-      - -6.1e-07
+      - -4.911e-05
+      - 1.951e-05
+      - -4.01e-05
 - name: take_out_small
   cost: 50
   demos: 1

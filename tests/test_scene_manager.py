@@ -1,0 +1,93 @@
+"""The scene manager: distances, thresholds and the double-check rule, on hand-placed detections."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from domains import pose as P
+from domains.atoms import Atom
+from domains.buttons.catalogue import BOARDS, BUTTONS
+from perception.plugin import Detection
+from perception.scene import SceneManager, ads_distance
+
+INVENTORY = ["board3", "red_button", "arrow_button", "safety_button"]
+BOARD = P.make((0.45, 0.1, 0.01), P.rot_z(0.3))
+SLOTS = BOARDS["board3"].slot_poses(BOARD)
+
+
+def seated(button: str, slot: str, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+    return P.make(offset) @ BUTTONS[button].seated_pose(SLOTS[slot])
+
+
+def on_table(button: str, xy) -> np.ndarray:
+    return P.make((*xy, BUTTONS[button].height / 2))
+
+
+def dets(**poses) -> list[Detection]:
+    return [Detection(n, p, 1.0, n) for n, p in poses.items()]
+
+
+@pytest.mark.parametrize("metric", ["cc", "ads"])
+def test_state_from_detections(metric):
+    d = dets(
+        board3=BOARD,
+        red_button=seated("red_button", "board3_slot2"),
+        arrow_button=seated("arrow_button", "board3_slot3", (0.003, 0, 0)),
+        safety_button=on_table("safety_button", (0.3, -0.1)),
+    )
+    state = SceneManager(INVENTORY, metric).state(d)
+    assert state == {
+        Atom("is_gripper_empty", ("gripper",)),
+        Atom("is_button_in_slot", ("red_button", "board3_slot2")),
+        Atom("is_button_in_slot", ("arrow_button", "board3_slot3")),
+        Atom("is_slot_empty", ("board3_slot1",)),
+        Atom("is_on_table", ("safety_button",)),
+    }
+
+
+@pytest.mark.parametrize("metric", ["cc", "ads"])
+def test_double_check_keeps_only_mutual_nearest(metric):
+    # both small buttons near slot 1; the arrow's nearest slot is slot 1, but slot 1's nearest is red
+    d = dets(
+        board3=BOARD,
+        red_button=seated("red_button", "board3_slot1", (0.001, 0, 0)),
+        arrow_button=seated("arrow_button", "board3_slot1", (0, 0.006, 0)),
+    )
+    manager = SceneManager(INVENTORY, metric, threshold=0.02)
+    assert [(a.button, a.slot) for a in manager.assignments(d)] == [("red_button", "board3_slot1")]
+    state = manager.state(d)
+    assert Atom("is_button_in_slot", ("arrow_button", "board3_slot1")) not in state
+    assert Atom("is_slot_empty", ("board3_slot2",)) in state
+
+
+def test_threshold_decides():
+    d = dets(board3=BOARD, red_button=seated("red_button", "board3_slot2", (0, 0, 0.012)))  # jammed 12 mm up
+    assert not SceneManager(INVENTORY, "cc", threshold=0.010).assignments(d)
+    assert SceneManager(INVENTORY, "cc", threshold=0.015).assignments(d)
+
+
+def test_ads_distance_properties():
+    pose = seated("red_button", "board3_slot2")
+    assert ads_distance("red_button", pose, pose) == pytest.approx(0.0, abs=1e-12)
+    spun = pose @ P.make(rotation=P.rot_z(1.0))
+    assert ads_distance("red_button", spun, pose) < 0.001  # symmetric about its axis: spin barely counts
+    shifted = P.make((0.004, 0, 0)) @ pose
+    assert 0.002 < ads_distance("red_button", shifted, pose) < 0.0045
+
+
+def test_gripper_atoms_come_from_belief_and_finger_width():
+    d = dets(board3=BOARD, red_button=P.make((0.4, 0, 0.2)))
+    manager = SceneManager(INVENTORY)
+    held = manager.state(d, believed_held="red_button", finger_width=0.028)
+    assert Atom("is_grasped", ("red_button", "gripper")) in held
+    assert Atom("is_gripper_empty", ("gripper",)) not in held
+    dropped = manager.state(d, believed_held="red_button", finger_width=0.0005)
+    assert Atom("is_gripper_empty", ("gripper",)) in dropped
+
+
+def test_button_on_its_side_or_missing_gets_no_location():
+    side = P.make((0.3, 0.0, 0.0)) @ BUTTONS["red_button"].resting_poses[1].pose
+    state = SceneManager(INVENTORY).state(dets(board3=BOARD, red_button=side))
+    assert not any("red_button" in a.args for a in state)
+    assert not any("arrow_button" in a.args for a in state)  # not detected at all

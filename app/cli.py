@@ -77,7 +77,11 @@ def cmd_teach(args) -> int:
     folder = Path(args.domain_dir) if args.domain_dir else DOMAIN_DIR
     perception = _perception(args)
     learned = []
-    for demo_path in args.demo:
+    if args.gui:
+        learned += _teach_kinesthetic(args, perception)
+    elif not args.demo:
+        raise DemoError("teach needs --demo FILE (repeatable) or --gui for kinesthetic teaching")
+    for demo_path in args.demo or []:
         demo = load_demo(demo_path)
         print(f"teach: {demo_path}: {len(demo.actions)} action(s) in scene seed {demo.scene.seed}")
         recorded = perform(demo, perception)
@@ -90,6 +94,23 @@ def cmd_teach(args) -> int:
     for a in actions:
         print(f"  {describe(a)}")
     return 0
+
+
+def _teach_kinesthetic(args, perception):
+    from app.cell import Cell
+    from app.executor import CellExecutor
+    from app.kinesthetic import KinestheticTeacher, run_gui
+    from app.teach import Demo, learn, save_recording
+    from perception.scene import SceneManager
+
+    scene = _scene(args)
+    with Cell(scene, gui=True) as cell:
+        teacher = KinestheticTeacher(cell, CellExecutor(cell, perception, SceneManager(scene.object_names)))
+        recorded = run_gui(teacher)
+    out = Path(args.record_dir) / f"kinesthetic_seed{scene.seed}.recording.yaml"
+    save_recording(out, Demo("kinesthetic", scene, ()), recorded)
+    print(f"  recording: {out}")
+    return learn(recorded)
 
 
 def cmd_solve(args) -> int:
@@ -164,10 +185,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--domain-dir", help="folder of skills.yaml and domain.pddl (default domains/buttons)")
 
     p = sub.add_parser("teach", help="carry out demonstrations and learn PDDL actions from them")
-    p.add_argument("--demo", action="append", required=True, help="demo YAML file (repeatable)")
+    p.add_argument("--demo", action="append", help="demo YAML file (repeatable)")
+    p.add_argument("--gui", action="store_true", help="kinesthetic teaching: drag the arm in the pybullet window")
+    p.add_argument("--scene", help="scene YAML for --gui (default: random scene --seed)")
     p.add_argument("--fresh", action="store_true", help="replace the learned actions instead of adding to them")
     p.add_argument("--record-dir", default="out/teach", help="where recordings go (default out/teach)")
-    p.add_argument("--seed", type=int, default=0, help="seed for perception noise (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="scene seed for --gui and perception noise seed (default 0)")
     perception_args(p, "oracle")
     p.set_defaults(func=cmd_teach)
 

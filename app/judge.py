@@ -2,7 +2,7 @@
 
 This is what exit codes and success rates are computed from, never the robot's own belief: a button
 is in a slot only if it is seated there (within 1.5 mm and 3 degrees of its seated pose, yaw aside),
-held only if the grasp constraint exists and both pads still touch it.
+held only if the grasp holds it and it is still between the fingers.
 """
 
 from __future__ import annotations
@@ -18,11 +18,14 @@ SEATED_POSITION = 0.0015  # m
 SEATED_TILT = np.radians(3.0)
 SLOT_OCCUPIED_DISTANCE = 0.015  # m from the seated centre: anything this close blocks the slot
 ON_TABLE_HEIGHT = 0.003  # m
+HELD_DISTANCE = 0.03  # m between the tcp and a held part's centre
 
 
 def truth_state(cell: Cell) -> frozenset:
     atoms: set[Atom] = set()
-    held = cell.held_object() if cell.gripper.still_holding() else None
+    held = cell.held_object()
+    if held is not None and np.linalg.norm(cell.pose(held)[:3, 3] - cell.arm.tcp_pose()[:3, 3]) > HELD_DISTANCE:
+        held = None  # the grasp constraint was torn: the part is no longer between the fingers
     if cell.gripper.held is None:
         atoms.add(Atom("is_gripper_empty", (GRIPPER,)))
     elif held is not None:

@@ -54,6 +54,23 @@ class SolveReport:
         return asdict(self)
 
 
+class JudgedLog(list):
+    """The tree's log, annotated by the supervisor with what simulator truth says after each effects
+    check. The tree never reads these annotations; benchmarks do, to score each action honestly."""
+
+    def __init__(self, cell: Cell):
+        super().__init__()
+        self.cell = cell
+
+    def append(self, entry: dict) -> None:
+        if ": " in entry.get("node", "") and entry["node"].split(" ", 1)[1].startswith("effects:"):
+            truth = truth_state(self.cell)
+            entry["truth"] = set(entry.get("atoms", [])) <= {str(a) for a in truth} and not (
+                set(entry.get("absent", [])) & {str(a) for a in truth}
+            )
+        super().append(entry)
+
+
 def parse_goals(texts: list[str], objects: list[str]) -> list[Atom]:
     """Goal strings against the scene's vocabulary; any error is one line listing what is known."""
     if not texts:
@@ -84,7 +101,7 @@ def solve(
     by_name = {a.schema.name: a for a in actions}
     schemas = [a.schema for a in actions]
     executor = CellExecutor(cell, perception, scene_manager or SceneManager(cell.scene.object_names))
-    log: list[dict] = []
+    log = JudgedLog(cell)
     plans: list[list[str]] = []
     plan_seconds: list[float] = []
     initial = executor.perceive()

@@ -127,12 +127,6 @@ class Gripper:
                 physicsClientId=self.client,
             )
 
-    def still_holding(self) -> bool:
-        """Both pads still touch the held part (a dropped part is not held, whatever the belief)."""
-        if self.held is None:
-            return False
-        return self.held in self._touching(self.fingers[0]) and self.held in self._touching(self.fingers[1])
-
 
 def _link_pose(client: int, body: int, link: int) -> np.ndarray:
     s = pb.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=client)

@@ -39,8 +39,8 @@ class _ExecutorNode(py_trees.behaviour.Behaviour):
         self.executor: Executor = kwargs["executor"]
         self.log: list = kwargs.get("log", [])
 
-    def _record(self, ok: bool, detail: str) -> Status:
-        self.log.append({"node": self.name, "status": "SUCCESS" if ok else "FAILURE", "detail": detail})
+    def _record(self, ok: bool, detail: str, **extra) -> Status:
+        self.log.append({"node": self.name, "status": "SUCCESS" if ok else "FAILURE", "detail": detail, **extra})
         self.feedback_message = detail
         return Status.SUCCESS if ok else Status.FAILURE
 
@@ -61,7 +61,7 @@ class CheckAtoms(_ExecutorNode):
         if self.silent and not ok:
             self.feedback_message = detail
             return Status.FAILURE
-        return self._record(ok, detail)
+        return self._record(ok, detail, atoms=sorted(map(str, self.atoms)), absent=sorted(map(str, self.negated)))
 
 
 class MoveStep(_ExecutorNode):

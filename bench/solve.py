@@ -1,0 +1,189 @@
+"""Solve benchmark: the taught skills planned and executed over seeded scenes, per goal family and
+oracle pose noise, judged from simulator truth.
+
+Usage: python bench/solve.py [--scenes 100] [--noise 0 1 2 3] [--noise-scenes 25] [--workers 1] [--resume]
+Families: `insert_one` (one button on the table into a free slot), `three` (all three buttons into
+three slots), `slot_to_slot` (a small button moved from its slot to another). About 9 s an episode on
+one core here: the defaults (100 scenes at noise 0, 25 at each other level, 3 families) take about 80
+minutes on one worker; `--scenes 10 --noise-scenes 5` takes about 10.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.common import machine, parser, run_scenes, write_json  # noqa: E402
+
+FAMILIES = ("insert_one", "three", "slot_to_slot")
+
+
+def make_task(family: str, seed: int):
+    """(scene, goals) for a family and seed; deterministic."""
+    from app.scene import Placement, random_scene
+    from domains.buttons.catalogue import BOARDS, BUTTONS
+
+    rng = np.random.default_rng(10_000 + seed)
+    slots = [s for b in BOARDS.values() for s in b.slot_names]
+    if family == "insert_one":
+        scene = random_scene(seed, allow_side=False, slot_probability=0.3)
+        on_table = [p.name for p in scene.placements if p.name in BUTTONS and p.slot is None]
+        if not on_table:
+            scene = random_scene(seed, allow_side=False, slot_probability=0.0)
+            on_table = list(BUTTONS)
+        taken = {p.slot for p in scene.placements if p.slot}
+        free = [s for s in slots if s not in taken]
+        button = on_table[int(rng.integers(len(on_table)))]
+        return scene, [f"is_button_in_slot({button}, {free[int(rng.integers(len(free)))]})"]
+    if family == "three":
+        scene = random_scene(seed, allow_side=False, slot_probability=0.0)
+        chosen = rng.choice(slots, size=3, replace=False)
+        return scene, [f"is_button_in_slot({b}, {s})" for b, s in zip(BUTTONS, chosen, strict=True)]
+    if family == "slot_to_slot":
+        scene = random_scene(seed, allow_side=False, slot_probability=0.0)
+        button = ["red_button", "arrow_button"][int(rng.integers(2))]
+        start, goal = rng.choice(slots, size=2, replace=False)
+        placements = tuple(Placement(p.name, slot=str(start)) if p.name == button else p for p in scene.placements)
+        from dataclasses import replace
+
+        return replace(scene, placements=placements), [f"is_button_in_slot({button}, {goal})"]
+    raise ValueError(f"unknown family {family!r}; valid: {', '.join(FAMILIES)}")
+
+
+def episode(job: tuple[int, str, float]) -> dict:
+    seed, family, noise = job
+    from app.cell import Cell
+    from app.solve import parse_goals, solve
+    from domains import library
+    from perception.oracle import OraclePerception
+
+    scene, goal_texts = make_task(family, seed)
+    actions = library.load()
+    with Cell(scene) as cell:
+        goals = parse_goals(goal_texts, scene.object_names)
+        report = solve(cell, actions, goals, OraclePerception(noise, noise, seed=seed))
+    picks, inserts = [], []
+    for entry in report.log:
+        if "truth" not in entry:
+            continue
+        action = entry["node"].split("effects: ", 1)[1]
+        kind = action.split("(")[0]
+        button = action.split("(")[1].split(",")[0]
+        if kind.startswith(("pick_", "take_out_")):
+            picks.append({"button": button, "ok": bool(entry["truth"])})
+        elif kind.startswith("insert_"):
+            inserts.append({"button": button, "ok": bool(entry["truth"])})
+    return {
+        "seed": seed,
+        "family": family,
+        "noise": noise,
+        "goals": goal_texts,
+        "success": report.success,
+        "status": report.status,
+        "replans": report.replans,
+        "plan_s": float(sum(report.plan_seconds)),
+        "wall_s": report.wall_seconds,
+        "sim_s": report.sim_seconds,
+        "picks": picks,
+        "inserts": inserts,
+    }
+
+
+def _rate(xs: list[bool]) -> float | None:
+    return float(np.mean(xs)) if xs else None
+
+
+def summarise(records: list[dict]) -> dict:
+    out = {}
+    for noise in sorted({r["noise"] for r in records}):
+        for family in FAMILIES:
+            rs = [r for r in records if r["noise"] == noise and r["family"] == family]
+            if not rs:
+                continue
+            picks = [p for r in rs for p in r["picks"]]
+            per_type = {}
+            for b in sorted({p["button"] for p in picks}):
+                per_type[b] = _rate([p["ok"] for p in picks if p["button"] == b])
+            out[f"noise_{noise:g}/{family}"] = {
+                "N": len(rs),
+                "task_success": _rate([r["success"] for r in rs]),
+                "pick_success": _rate([p["ok"] for p in picks]),
+                "pick_success_by_button": per_type,
+                "insertion_after_pick": _rate([i["ok"] for r in rs for i in r["inserts"]]),
+                "replans_mean": float(np.mean([r["replans"] for r in rs])),
+                "plan_s_mean": float(np.mean([r["plan_s"] for r in rs])),
+                "episode_wall_s_mean": float(np.mean([r["wall_s"] for r in rs])),
+                "failures": sorted({r["status"] for r in rs if not r["success"]}),
+            }
+    return out
+
+
+def main() -> None:
+    p = parser(__doc__.splitlines()[0], scenes=100)
+    p.add_argument(
+        "--noise",
+        type=float,
+        nargs="+",
+        default=[0.0, 1.0, 2.0, 3.0],
+        help="oracle pose noise levels, mm and degrees alike (default 0 1 2 3)",
+    )
+    p.add_argument("--noise-scenes", type=int, default=25, help="scenes per family at each noise > 0 (default 25)")
+    p.add_argument(
+        "--families", nargs="+", default=list(FAMILIES), help=f"goal families (default {' '.join(FAMILIES)})"
+    )
+    args = p.parse_args()
+    jobs = []
+    for noise in args.noise:
+        n = args.scenes if noise == 0 else min(args.scenes, args.noise_scenes)
+        jobs += [(seed, fam, noise) for fam in args.families for seed in range(n)]
+    index = dict(enumerate(jobs))
+    records = run_scenes("solve", _Job(index), range(len(jobs)), args.workers, args.resume, args.out)
+    summary = {
+        "benchmark": "solve",
+        "N_episodes": len(records),
+        "results": summarise(records),
+        "goal": "100 % pick and >= 99 % insertion at noise 0",
+        "config": {
+            "perception": "oracle",
+            "noise_levels_mm_deg": args.noise,
+            "scenes_noise0": args.scenes,
+            "scenes_per_noise": args.noise_scenes,
+            "families": args.families,
+            "planner": "pyperplan",
+            "max_replans": 3,
+            "grasp_force_limit_N": 60.0,
+            "hole_radial_clearance_mm": 0.5,
+            "hole_chamfer_mm": 1.5,
+            "judge": "simulator truth: seated within 1.5 mm and 3 deg; held = constraint + both pads touching",
+            "workers": args.workers,
+        },
+        "machine": machine(),
+    }
+    write_json(args.out / "solve.json", summary)
+    for key, row in summary["results"].items():
+        print(
+            f"{key:26s} N={row['N']:3d} task {row['task_success']:.3f} pick {row['pick_success']} "
+            f"insert {row['insertion_after_pick']} replans {row['replans_mean']:.2f} "
+            f"wall {row['episode_wall_s_mean']:.1f}s"
+        )
+
+
+class _Job:
+    """Picklable job: index -> (seed, family, noise); the record keeps the index as its `seed` key."""
+
+    def __init__(self, index: dict):
+        self.index = index
+
+    def __call__(self, i: int) -> dict:
+        rec = episode(self.index[i])
+        rec["scene_seed"] = rec["seed"]
+        rec["seed"] = i
+        return rec
+
+
+if __name__ == "__main__":
+    main()

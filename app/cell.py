@@ -28,6 +28,8 @@ from skills.robot_model import URDF_PATH
 from skills.trajectory import CONTROL_DT
 
 HOME_Q = np.array([0.0, -0.25, 2.2, 0.0, 1.2, 0.0])  # tucked over the base, clear of the camera's view
+PERCEIVE_Q = HOME_Q  # `perceive_pose`: no robot pixel over the workspace (tests/test_perceive_pose.py)
+CAMERA_BODY = (0.103, 0.039, 0.126)  # m, an Azure Kinect's housing: x across the image, y down, z along view
 SETTLE_SECONDS = 0.6
 BUTTON_FRICTION = 0.8
 
@@ -105,6 +107,7 @@ class Cell:
         for _ in range(int(SETTLE_SECONDS / CONTROL_DT)):
             self.step()
         self.camera_pose = look_at(self.scene.camera.eye, self.scene.camera.target)
+        self.camera_body = self._add_camera_body()
 
     def _add_marker(self) -> int:
         m = self.scene.marker
@@ -115,6 +118,15 @@ class Cell:
         tex = pb.loadTexture(str(png), physicsClientId=self.client)
         pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.client)
         return body
+
+    def _add_camera_body(self) -> int:
+        """The camera as an obstacle: a collision-only box behind its optical centre (nothing to render,
+        so it never appears in its own image)."""
+        half = [v / 2 for v in CAMERA_BODY]
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=self.client)
+        centre = self.camera_pose @ P.make((0, 0, -CAMERA_BODY[2] / 2 - 0.005))
+        pos, quat = P.to_xyz_quat(centre)
+        return pb.createMultiBody(0, col, -1, pos, quat, physicsClientId=self.client)
 
     def _add_board(self, name: str, pose: np.ndarray) -> int:
         spec = BOARDS[name]

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from app.faults import FaultError, FaultInjector, parse_fault
 from app.scene import SceneError, load_scene, random_scene
 from app.teach import DemoError
 from domains.atoms import VocabularyError
@@ -125,9 +126,17 @@ def cmd_solve(args) -> int:
     goals = parse_goals(args.goal, scene.object_names)
     actions = library.load(Path(args.domain_dir) if args.domain_dir else DOMAIN_DIR)
     perception = _perception(args)
+    faults = FaultInjector([parse_fault(f) for f in args.inject], seed=args.seed) if args.inject else None
     with Cell(scene, gui=args.gui) as cell:
         report = solve(
-            cell, actions, goals, perception, planner=args.planner, max_replans=args.max_replans, tree_png=args.tree_png
+            cell,
+            actions,
+            goals,
+            perception,
+            planner=args.planner,
+            max_replans=args.max_replans,
+            tree_png=args.tree_png,
+            faults=faults,
         )
     if report.planner_note:
         print(f"planner: {report.planner} ({report.planner_note})")
@@ -137,6 +146,8 @@ def cmd_solve(args) -> int:
     print(report.tree)
     for entry in report.log:
         print(f"  [{entry['status']:7s}] {entry['node']}: {entry['detail']}")
+    for f in report.faults:
+        print(f"fault {f['kind']}@{f['step']}: " + (f["detail"] if f["fired"] else "did not fire"))
     print("final state (perceived): " + ", ".join(report.final_state))
     print(
         "goals in simulator truth: "
@@ -204,6 +215,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-replans", type=int, default=3, help="re-plans allowed after a failed action (default 3)")
     p.add_argument("--report", help="write the JSON report here")
     p.add_argument("--tree-png", help="write the behaviour tree as PNG here (needs graphviz)")
+    p.add_argument(
+        "--inject",
+        action="append",
+        default=[],
+        metavar="KIND@STEP[:VALUE]",
+        help="inject a fault (repeatable): jam, drop, nudge, miss or noise at the STEP-th plan action",
+    )
     p.set_defaults(func=cmd_solve)
     return parser
 
@@ -212,6 +230,6 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, VocabularyError, DemoError, LibraryError, PerceptionError, PlannerError) as exc:
+    except (SceneError, VocabularyError, DemoError, LibraryError, PerceptionError, PlannerError, FaultError) as exc:
         print(f"teachcell: error: {exc}", file=sys.stderr)
         return 2

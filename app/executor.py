@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.cell import Cell
+from app.cell import PERCEIVE_Q, Cell
+from app.faults import FaultInjector
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, slot_board
 from domains.learn import WORLD, Move
@@ -37,17 +38,25 @@ def retarget(ref_pose: np.ndarray, relative: np.ndarray, symmetric: bool, world_
     return ref_pose @ P.make(rotation=P.rot_z(turn)) @ relative
 
 
+JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
+RETREAT = 0.05  # m straight up after a jam, before anything else moves
+
+
 @dataclass
 class CellExecutor:
     cell: Cell
     perception: Perception
     scene: SceneManager
+    faults: FaultInjector | None = None
     believed_held: str | None = None
     detections: list[Detection] = field(default_factory=list)
     perceptions: int = 0
     events: list[dict] = field(default_factory=list)
+    references: dict[int, str] = field(default_factory=dict)  # action index -> its first reference object
+    use_perceive_pose: bool = True  # off only while a person holds the arm (kinesthetic teaching)
     _fresh: bool = False
     _state: frozenset = frozenset()
+    _started: set = field(default_factory=set)
 
     # -- perception ---------------------------------------------------------------------------
     def observation(self, with_image: bool) -> Observation:
@@ -63,14 +72,22 @@ class CellExecutor:
             time=self.cell.sim_time,
         )
 
-    def perceive(self) -> frozenset:
-        """State from fresh perception; cached until the robot next moves (the world is static meanwhile)."""
+    def go_to_perceive_pose(self) -> None:
+        """Out of the camera's view of the workspace before looking (a no-op when already there)."""
+        if self.use_perceive_pose and np.max(np.abs(self.cell.arm.q() - PERCEIVE_Q)) > 1e-3:
+            self.cell.motion.move_joints(PERCEIVE_Q, "perceive_pose")
+
+    def perceive(self, action: int = 0) -> frozenset:
+        """State from fresh perception, taken from the perceive pose; cached until the robot next moves."""
         if self._fresh:
             return self._state
+        self.go_to_perceive_pose()
         needs_image = not self.perception.uses_simulator_truth
         obs = self.observation(with_image=needs_image)
         truth = self.cell if self.perception.uses_simulator_truth else None
         self.detections = self.perception.perceive(obs, truth)
+        if self.faults is not None and action:
+            self.detections = self.faults.perception(action, self.detections, self.references.get(action))
         if self.believed_held is not None and obs.finger_width < MIN_HELD_WIDTH:
             self.events.append({"event": "lost grasp", "object": self.believed_held})
             self.believed_held = None
@@ -90,8 +107,12 @@ class CellExecutor:
         return None if board_pose is None else board.slot_poses(board_pose)[name]
 
     # -- acting -------------------------------------------------------------------------------
-    def move(self, step: Move, bindings: dict[str, str], label: str) -> str | None:
+    def move(self, step: Move, bindings: dict[str, str], label: str, action: int = 0) -> str | None:
         ref = bindings.get(step.ref, step.ref)
+        if action and action not in self._started:
+            self._started.add(action)
+            if self.faults is not None:
+                self.faults.before_moves(action, self.cell, ref if ref != WORLD else None)
         if ref == WORLD:
             target = step.relative
         else:
@@ -102,14 +123,29 @@ class CellExecutor:
                 return f"{label}: reference {ref} is not perceived"
             target = retarget(ref_pose, step.relative, ref in BUTTONS, step.world_yaw)
         self._fresh = False
+        descending = target[2, 3] < self.cell.arm.tcp_pose()[2, 3] - 1e-3
+        guarded = step.mode == "linear" and self.believed_held is not None and descending
         try:
-            if step.mode == "linear":
+            if guarded:
+                if self.faults is not None:
+                    target = P.make(self.faults.insertion_offset(action)) @ target
+                result, force = self.cell.motion.move_guarded(target, label)
+            elif step.mode == "linear":
                 result = self.cell.motion.move_linear(target, label)
             else:
                 result = self.cell.motion.move_to(target, label)
         except (UnreachableError, ValueError) as exc:
             return str(exc)
         self.events.append({"event": "move", "label": label, "error_mm": result.position_error * 1000})
+        if guarded and result.stopped_early:
+            above = float((P.inverse(target) @ result.reached)[2, 3] * -1)  # tool z points down
+            if above > JAM_HEIGHT:
+                self.events.append({"event": "jammed", "label": label, "above_mm": above * 1000, "force_N": force})
+                self.cell.motion.move_linear(P.make((0, 0, RETREAT)) @ self.cell.arm.tcp_pose(), "retreat from jam")
+                return f"{label}: jammed {above * 1000:.1f} mm above the seat with {force:.0f} N on the wrist"
+            return None  # stopped on its seat: the force is the seat pushing back
+        if step.mode == "linear" and not descending and self.believed_held is not None and self.faults is not None:
+            self.faults.after_lift(action, self.cell)
         if not result.ok:
             return (
                 f"{label}: ended {result.position_error * 1000:.1f} mm / "
@@ -117,7 +153,7 @@ class CellExecutor:
             )
         return None
 
-    def gripper(self, command: str, expect: str | None) -> str | None:
+    def gripper(self, command: str, expect: str | None, action: int = 0) -> str | None:
         self._fresh = False
         if command == "open":
             self.cell.gripper.open()
@@ -126,6 +162,10 @@ class CellExecutor:
         grasp = self.cell.gripper.close()
         if grasp.width < MIN_HELD_WIDTH:
             self.events.append({"event": "grasp miss", "expected": expect, "width_mm": grasp.width * 1000})
+            # What a robot does after closing on air: open again and back off straight up, so the next
+            # attempt starts as taught (fingers open) and nothing is swept by a low joint move.
+            self.cell.gripper.open()
+            self.cell.motion.move_linear(P.make((0, 0, RETREAT)) @ self.cell.arm.tcp_pose(), "retreat from miss")
             return f"grasp missed: the fingers closed to {grasp.width * 1000:.1f} mm with nothing between them"
         self.believed_held = expect
         return None

@@ -62,6 +62,8 @@ class KinestheticTeacher:
 
     def __post_init__(self) -> None:
         arm = self.cell.arm
+        # The person holds the arm: perception must not drive it to the perceive pose under them.
+        self.executor.use_perceive_pose = False
         # Switch the position servos off: a zero-force velocity motor is pybullet's way to free a joint.
         pb.setJointMotorControlArray(
             arm.body, arm.joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(arm.joints), physicsClientId=self.cell.client

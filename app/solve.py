@@ -14,6 +14,7 @@ from py_trees.common import Status
 
 from app.cell import HOME_Q, Cell
 from app.executor import CellExecutor
+from app.faults import FaultInjector
 from app.judge import truth_state
 from domains.atoms import Atom, VocabularyError, format_state
 from domains.buttons.predicates import vocabulary
@@ -48,6 +49,7 @@ class SolveReport:
     perceptions: int
     log: list[dict] = field(default_factory=list)
     events: list[dict] = field(default_factory=list)
+    faults: list[dict] = field(default_factory=list)
     tree: str = ""
 
     def to_dict(self) -> dict:
@@ -69,6 +71,19 @@ class JudgedLog(list):
                 set(entry.get("absent", [])) & {str(a) for a in truth}
             )
         super().append(entry)
+
+
+def _first_references(actions: dict[str, LearnedAction], steps) -> dict[int, str]:
+    """Plan index -> the object the action's first move is taught against (what a fault aims at)."""
+    out = {}
+    for i, step in enumerate(steps, start=1):
+        bindings = actions[step.action].schema.bindings(step.args)
+        for s in actions[step.action].steps:
+            ref = getattr(s, "ref", None)
+            if ref is not None:
+                out[i] = bindings.get(ref, ref)
+                break
+    return out
 
 
 def parse_goals(texts: list[str], objects: list[str]) -> list[Atom]:
@@ -94,13 +109,14 @@ def solve(
     max_replans: int = DEFAULT_MAX_REPLANS,
     scene_manager: SceneManager | None = None,
     tree_png: str | None = None,
+    faults: FaultInjector | None = None,
 ) -> SolveReport:
     t0 = time.perf_counter()
     sim0 = cell.sim_time
     vocab = vocabulary(cell.scene.object_names)
     by_name = {a.schema.name: a for a in actions}
     schemas = [a.schema for a in actions]
-    executor = CellExecutor(cell, perception, scene_manager or SceneManager(cell.scene.object_names))
+    executor = CellExecutor(cell, perception, scene_manager or SceneManager(cell.scene.object_names), faults)
     log = JudgedLog(cell)
     plans: list[list[str]] = []
     plan_seconds: list[float] = []
@@ -113,19 +129,18 @@ def solve(
         plan_seconds.append(result.seconds)
         if not result.solved:
             status = "unsolvable"
-            log.append(
-                {
-                    "node": "planner",
-                    "status": "FAILURE",
-                    "detail": f"no plan reaches {', '.join(map(str, goals))} from the perceived state",
-                }
-            )
+            stray = executor.scene.unlocated(executor.detections, executor.believed_held)
+            why = f"; not pickable by the taught skills (on its side or off the table): {', '.join(stray)}"
+            detail = f"no plan reaches {', '.join(map(str, goals))} from the perceived state"
+            log.append({"node": "planner", "status": "FAILURE", "detail": detail + (why if stray else "")})
             break
         if not result.validated:
             status = "invalid-plan"
             break
         plans.append([str(s) for s in result.steps])
         log.append({"node": "planner", "status": "SUCCESS", "detail": f"attempt {attempt + 1}: {plans[-1]}"})
+        executor.references = _first_references(by_name, result.steps)
+        executor._started = set()
         root = plan_tree(by_name, result.steps)
         setup_tree(root, executor, log)
         outcome = tick_to_end(root)
@@ -135,6 +150,8 @@ def solve(
         if outcome == Status.SUCCESS:
             status = "success"
             break
+        if faults is not None:  # STEP counts the first plan's actions: nothing fires after a re-plan
+            faults.active = False
         if attempt < max_replans:
             replans += 1
             executor._fresh = False
@@ -164,7 +181,8 @@ def solve(
         wall_seconds=time.perf_counter() - t0,
         sim_seconds=cell.sim_time - sim0,
         perceptions=executor.perceptions,
-        log=log,
+        log=list(log),
         events=executor.events,
+        faults=faults.report() if faults is not None else [],
         tree=tree_text,
     )

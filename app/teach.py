@@ -171,10 +171,10 @@ def perform(demo: Demo, perception: Perception, cell: Cell | None = None) -> lis
 
 
 def _nearest_button(executor: CellExecutor) -> str | None:
-    """What a person teaching would say they grasped: the perceived button nearest the tool."""
+    """What a person teaching would say they grasped: the button nearest the tool, as perceived when
+    the action began (nothing has moved it since; looking again would take the arm off the part)."""
     from domains.buttons.catalogue import BUTTONS
 
-    executor.perceive()
     tcp = executor.cell.arm.tcp_pose()[:3, 3]
     best = None
     for d in executor.detections:

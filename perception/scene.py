@@ -2,10 +2,12 @@
 
 A button is in a slot when its distance to the slot's seated pose is under a threshold and the
 double-check holds: the button's nearest slot is that slot and the slot's nearest button is that
-button. Distances are centre-to-centre (CC: button centre to seated centre) or the symmetric average
+button. Distances are centre-to-centre (CC: button centre to seated centre), the symmetric average
 distance (AD-S: mean distance from the model points at the seated pose to the nearest model point at
-the detected pose, computed with a KD-tree). Gripper atoms come from the robot's own signals: what the
-executor believes it picked, confirmed by the finger width.
+the detected pose, computed with a KD-tree), or `seated` (the execution test: distance from the seated
+pose with the tilt bounded too, so a button jammed on the rim or tipped in the hole is not "in").
+Gripper atoms come from the robot's own signals: what the executor believes it picked, confirmed by
+the finger width.
 """
 
 from __future__ import annotations
@@ -19,10 +21,14 @@ from scipy.spatial import cKDTree
 from domains.atoms import Atom
 from domains.buttons.catalogue import BOARDS, BUTTONS, GRIPPER
 from domains.meshes import model_points
+from domains.objects import seat_error
 from perception.plugin import Detection
 
-METRICS = ("cc", "ads")
-DEFAULT_THRESHOLD = {"cc": 0.010, "ads": 0.010}  # m; tight, for execution (the PR sweep explores more)
+METRICS = ("seated", "cc", "ads")
+# m. `seated` is the execution test (within 3 mm of the seated pose and 5 degrees of the slot axis); the
+# thesis's swept CC / AD-S thresholds are for the semantics study, where 50 mm is typical.
+DEFAULT_THRESHOLD = {"seated": 0.003, "cc": 0.010, "ads": 0.010}
+SEATED_TILT = np.radians(5.0)
 MIN_HELD_WIDTH = 0.004  # m: below this the pads have closed on nothing
 MODEL_POINTS = 2000  # surface samples for AD-S: at 500 the sampling alone reads 1.4 mm for a perfect pose
 UPRIGHT_TILT = np.radians(30)
@@ -59,7 +65,7 @@ class SlotAssignment:
 
 
 class SceneManager:
-    def __init__(self, inventory: list[str] | tuple[str, ...], metric: str = "cc", threshold: float | None = None):
+    def __init__(self, inventory: list[str] | tuple[str, ...], metric: str = "seated", threshold: float | None = None):
         if metric not in METRICS:
             raise ValueError(f"unknown slot metric {metric!r}; valid: {', '.join(METRICS)}")
         self.inventory = tuple(inventory)
@@ -76,8 +82,11 @@ class SceneManager:
                     seated = BUTTONS[button].seated_pose(slot_pose)
                     if self.metric == "cc":
                         out[(button, slot)] = cc_distance(poses[button], seated)
-                    else:
+                    elif self.metric == "ads":
                         out[(button, slot)] = ads_distance(button, poses[button], seated)
+                    else:
+                        err = seat_error(BUTTONS[button], poses[button], slot_pose)
+                        out[(button, slot)] = err.distance if err.tilt <= SEATED_TILT else np.inf
         return out
 
     def assignments(self, detections: list[Detection], exclude: tuple[str, ...] = ()) -> list[SlotAssignment]:
@@ -118,6 +127,12 @@ class SceneManager:
             elif self._upright_on_table(button, poses[button]):
                 atoms.add(Atom("is_on_table", (button,)))
         return frozenset(atoms)
+
+    def unlocated(self, detections: list[Detection], believed_held: str | None = None) -> list[str]:
+        """Detected buttons the state gives no place: neither held, slotted nor upright on the table
+        (lying on their side, or resting on a board) - not pickable by top-down taught skills."""
+        placed = {a.args[0] for a in self.state(detections, believed_held, 1.0) if a.predicate != "is_slot_empty"}
+        return [d.name for d in detections if d.name in BUTTONS and d.name not in placed]
 
     @staticmethod
     def _upright_on_table(button: str, pose: np.ndarray) -> bool:

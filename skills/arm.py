@@ -45,6 +45,9 @@ class Arm:
         self.tcp_link = idx[TCP_FRAME]
         self.links = {name: i for name, i in idx.items() if not name.endswith("joint") and "joint_" not in name}
         self._efforts = kinematics.effort_limit.tolist()
+        # The wrist force-torque sensor: the reaction in the flange-to-gripper mount.
+        self.wrist_joint = idx["flange_to_gripper"]
+        pb.enableJointForceTorqueSensor(body, self.wrist_joint, True, physicsClientId=client)
 
     def q(self) -> np.ndarray:
         states = pb.getJointStates(self.body, self.joints, physicsClientId=self.client)
@@ -93,6 +96,10 @@ class Arm:
         for _ in range(settle_steps):
             self.step()
         return len(trajectory.positions) + settle_steps
+
+    def wrist_wrench(self) -> np.ndarray:
+        """(Fx, Fy, Fz, Mx, My, Mz) measured in the gripper mount, N and N m."""
+        return np.array(pb.getJointState(self.body, self.wrist_joint, physicsClientId=self.client)[2])
 
     def tcp_pose(self) -> np.ndarray:
         """The tool frame as the simulator has it (the controller's own forward kinematics)."""

@@ -51,6 +51,19 @@ class Gripper:
         self._constraint: int | None = None
         for j in self.fingers:
             pb.changeDynamics(body, j, lateralFriction=1.0, physicsClientId=client)
+        # Couple the fingers so they close symmetrically and centre the part, as the real mechanism does.
+        gear = pb.createConstraint(
+            body,
+            self.fingers[0],
+            body,
+            self.fingers[1],
+            pb.JOINT_GEAR,
+            [0, 1, 0],
+            [0, 0, 0],
+            [0, 0, 0],
+            physicsClientId=client,
+        )
+        pb.changeConstraint(gear, gearRatio=-1, maxForce=500, erp=0.5, physicsClientId=client)
 
     def width(self) -> float:
         states = pb.getJointStates(self.body, self.fingers, physicsClientId=self.client)

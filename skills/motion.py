@@ -20,6 +20,7 @@ from skills.trajectory import JointTrajectory, cartesian_line, point_to_point
 
 POSITION_TOLERANCE = 0.001  # m, where a finished move must put the tcp
 ROTATION_TOLERANCE = np.radians(0.5)
+GUARD_FORCE = 45.0  # N beyond the static load: above a good insertion (14-32 N measured), below the 60 N grasp
 
 
 @dataclass(frozen=True)
@@ -88,3 +89,27 @@ class Motion:
     ) -> MoveResult:
         """Straight-line tool move (approach, insertion, retreat)."""
         return self.run(self.plan_linear(target, name, speed), target, name, monitor)
+
+    def move_guarded(
+        self, target: np.ndarray, name: str, force_limit: float = GUARD_FORCE, speed: float = 0.02
+    ) -> tuple[MoveResult, float]:
+        """Straight-line move that stops when the wrist feels more than `force_limit` newtons beyond
+        what it felt at the start (the gripper's and the part's weight): a force-limited descent.
+        Returns the move and the largest force change felt."""
+        base = self.arm.wrist_wrench()[:3]
+        peak = [0.0]
+
+        def monitor(_: int) -> bool:
+            felt = float(np.linalg.norm(self.arm.wrist_wrench()[:3] - base))
+            peak[0] = max(peak[0], felt)
+            return felt > force_limit
+
+        return self.move_linear(target, name, speed, monitor), peak[0]
+
+    def move_joints(self, q_goal, name: str = "joint target") -> MoveResult:
+        """Joint-space move to a named configuration (home, perceive pose)."""
+        q_goal = np.asarray(q_goal, float)
+        traj = point_to_point(
+            self.arm.q(), q_goal, self.kin.velocity_limit * self.speed_scale, ARM_ACCELERATION_LIMIT, ARM_JERK_LIMIT
+        )
+        return self.run(traj, self.kin.fk(q_goal), name)

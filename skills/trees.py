@@ -25,16 +25,19 @@ from domains.learn import GripperCommand, LearnedAction, Move
 
 
 class Executor(Protocol):
-    """What the tree needs from the cell. Each call does its work and returns an error text or None."""
+    """What the tree needs from the cell. Each call does its work and returns an error text or None;
+    `action` is the 1-based position of the calling action in the plan."""
 
-    def perceive(self) -> frozenset: ...
+    def perceive(self, action: int = 0) -> frozenset: ...
 
-    def move(self, step: Move, bindings: dict[str, str], label: str) -> str | None: ...
+    def move(self, step: Move, bindings: dict[str, str], label: str, action: int = 0) -> str | None: ...
 
-    def gripper(self, command: str, expect: str | None) -> str | None: ...
+    def gripper(self, command: str, expect: str | None, action: int = 0) -> str | None: ...
 
 
 class _ExecutorNode(py_trees.behaviour.Behaviour):
+    action: int = 0  # 1-based index of the action in the plan this node belongs to
+
     def setup(self, **kwargs) -> None:
         self.executor: Executor = kwargs["executor"]
         self.log: list = kwargs.get("log", [])
@@ -53,7 +56,7 @@ class CheckAtoms(_ExecutorNode):
         self.atoms, self.negated, self.silent = atoms, negated, silent
 
     def update(self) -> Status:
-        state = self.executor.perceive()
+        state = self.executor.perceive(action=self.action)
         missing = sorted(str(a) for a in self.atoms - state)
         present = sorted(str(a) for a in self.negated & state)
         ok = not missing and not present
@@ -70,7 +73,7 @@ class MoveStep(_ExecutorNode):
         self.step, self.bindings = step, bindings
 
     def update(self) -> Status:
-        error = self.executor.move(self.step, self.bindings, self.name)
+        error = self.executor.move(self.step, self.bindings, self.name, action=self.action)
         return self._record(error is None, error or "reached")
 
 
@@ -80,7 +83,7 @@ class GripperStep(_ExecutorNode):
         self.command, self.expect = command, expect
 
     def update(self) -> Status:
-        error = self.executor.gripper(self.command, self.expect)
+        error = self.executor.gripper(self.command, self.expect, action=self.action)
         return self._record(error is None, error or self.command)
 
 
@@ -109,6 +112,8 @@ def action_subtree(action: LearnedAction, args: tuple[str, ...], index: int = 0)
             steps.append(GripperStep(f"{n}{i} {step.command} gripper", step.command, expect))
     steps.append(CheckAtoms(f"{n}{len(action.steps) + 1} effects: {label}", add, delete - add))
     already = CheckAtoms(f"{n} done already? {label}", add, delete - add, silent=True)
+    for node in (*steps, already):
+        node.action = index + 1
     return py_trees.composites.Selector(
         f"{n} {label}",
         memory=True,

@@ -28,12 +28,12 @@ def dets(**poses) -> list[Detection]:
     return [Detection(n, p, 1.0, n) for n, p in poses.items()]
 
 
-@pytest.mark.parametrize("metric", ["cc", "ads"])
+@pytest.mark.parametrize("metric", ["seated", "cc", "ads"])
 def test_state_from_detections(metric):
     d = dets(
         board3=BOARD,
         red_button=seated("red_button", "board3_slot2"),
-        arrow_button=seated("arrow_button", "board3_slot3", (0.003, 0, 0)),
+        arrow_button=seated("arrow_button", "board3_slot3", (0.002, 0, 0)),
         safety_button=on_table("safety_button", (0.3, -0.1)),
     )
     state = SceneManager(INVENTORY, metric).state(d)
@@ -59,6 +59,14 @@ def test_double_check_keeps_only_mutual_nearest(metric):
     state = manager.state(d)
     assert Atom("is_button_in_slot", ("arrow_button", "board3_slot1")) not in state
     assert Atom("is_slot_empty", ("board3_slot2",)) in state
+
+
+def test_seated_test_refuses_a_tipped_or_jammed_button():
+    tipped = seated("red_button", "board3_slot2") @ P.make(rotation=P.rot_x(np.radians(8)))
+    jammed = seated("arrow_button", "board3_slot3", (0, 0, 0.004))
+    manager = SceneManager(INVENTORY, "seated")
+    assert not manager.assignments(dets(board3=BOARD, red_button=tipped, arrow_button=jammed))
+    assert SceneManager(INVENTORY, "cc").assignments(dets(board3=BOARD, red_button=tipped, arrow_button=jammed))
 
 
 def test_threshold_decides():

@@ -8,7 +8,6 @@ import pytest
 
 from app.cell import Cell
 from app.cli import main
-from app.executor import CellExecutor
 from app.scene import parse_scene
 from app.solve import parse_goals, solve
 from domains import library
@@ -83,31 +82,6 @@ def test_unsolvable_goal_is_reported_and_nothing_moves():
         moved, turned = P.error(cell.pose("safety_button"), before)
         assert moved < 5e-4 and turned < 0.01  # resting in its hole, untouched
     assert not r.success and r.status == "unsolvable" and r.plans == []
-
-
-def test_a_nudged_button_makes_the_tree_fail_and_replan(monkeypatch):
-    """A person moves the button away as the gripper descends: the grasp misses, the tree fails,
-    perception sees the button's new place, and the second plan succeeds."""
-    nudged = {"done": False}
-    original = CellExecutor.move
-
-    def move(self, step, bindings, label):
-        if step.mode == "linear" and "red_button" in label and not nudged["done"]:
-            import pybullet as pb
-
-            nudged["done"] = True
-            body = self.cell.bodies["red_button"]
-            pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=self.cell.client)
-            pb.resetBasePositionAndOrientation(
-                body, [pos[0], pos[1] - 0.07, pos[2]], quat, physicsClientId=self.cell.client
-            )
-        return original(self, step, bindings, label)
-
-    monkeypatch.setattr(CellExecutor, "move", move)
-    r = run(scene(**TABLE), ["is_button_in_slot(red_button, board2_slot2)"])
-    assert nudged["done"]
-    assert r.success and r.replans == 1 and len(r.plans) == 2
-    assert any(e["event"] == "grasp miss" for e in r.events)
 
 
 def test_cli_solve_writes_report_and_exit_code(tmp_path, capsys):

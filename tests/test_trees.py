@@ -22,17 +22,17 @@ class ScriptedExecutor:
         self.perceptions = 0
         self.pending = None
 
-    def perceive(self):
+    def perceive(self, action=0):
         self.perceptions += 1
         return self.state
 
-    def move(self, step, bindings, label):
+    def move(self, step, bindings, label, action=0):
         self.moves += 1
         if self.fail_move == self.moves:
             return f"{label}: unreachable"
         return None
 
-    def gripper(self, command, expect):
+    def gripper(self, command, expect, action=0):
         if command == "close" and self.miss_grasp:
             return "grasp missed"
         if self.pending and not self.no_effect:
@@ -116,7 +116,7 @@ def test_plan_tree_runs_every_action_in_order(tmp_path):
     ]
 
     class PlanExecutor(ScriptedExecutor):
-        def gripper(self, command, expect):
+        def gripper(self, command, expect, action=0):
             self.state = simulate(SCHEMAS, self.state, [steps[0] if command == "close" else steps[1]])
             return None
 

@@ -23,43 +23,43 @@ actions:
   - move:
       ref: ?slot
       mode: joint
-      world_yaw: 0.2500271
+      world_yaw: 0.2499988
       xyz:
-      - -1.7e-06
-      - -1.0e-07
-      - 0.0749998
+      - 9.0e-07
+      - 0.0
+      - 0.0750001
       quat_xyzw:
       - 1.0
-      - 1.353e-05
-      - -4.31e-06
-      - -1.9e-07
+      - -5.8e-07
+      - 2.37e-06
+      - -1.0e-07
   - move:
       ref: ?slot
       mode: linear
-      world_yaw: 0.249972
+      world_yaw: 0.2500002
       xyz:
-      - -7.1e-06
-      - 1.66e-05
-      - 0.0149995
+      - -3.4e-06
+      - 2.3e-06
+      - 0.0150008
       quat_xyzw:
       - 1.0
-      - -1.399e-05
-      - -4.07e-06
-      - -2.991e-05
+      - 1.1e-07
+      - -1.2e-07
+      - 1.9e-07
   - open
   - move:
       ref: ?slot
       mode: linear
-      world_yaw: 0.2499989
+      world_yaw: 0.2500001
       xyz:
-      - -4.6e-06
-      - 2.9e-06
-      - 0.0750009
+      - -3.8e-06
+      - 2.6e-06
+      - 0.0750011
       quat_xyzw:
       - 1.0
-      - -5.3e-07
-      - -2.37e-06
-      - -6.1e-07
+      - 3.0e-08
+      - -1.4e-07
+      - -2.0e-08
 - name: insert_small
   cost: 50
   demos: 2
@@ -83,43 +83,43 @@ actions:
   - move:
       ref: ?slot
       mode: joint
-      world_yaw: -0.3001089
+      world_yaw: -0.2999997
       xyz:
-      - 1.13e-05
-      - 3.02e-05
-      - 0.0749984
+      - -0.0
+      - -2.0e-07
+      - 0.075
       quat_xyzw:
       - 1.0
-      - -5.447e-05
-      - 3.282e-05
-      - -7.189e-05
+      - 1.5e-07
+      - -7.0e-08
+      - 4.9e-07
   - move:
       ref: ?slot
       mode: linear
-      world_yaw: -0.3001941
+      world_yaw: -0.2999992
       xyz:
-      - 4.22e-05
-      - 7.79e-05
-      - 0.0150029
+      - -3.6e-06
+      - -2.5e-06
+      - 0.0150007
       quat_xyzw:
-      - 0.99999997
-      - -9.701e-05
-      - 0.00012326
-      - -0.0001973
+      - 1.0
+      - 3.8e-07
+      - -2.9e-07
+      - 6.6e-07
   - open
   - move:
       ref: ?slot
       mode: linear
-      world_yaw: -0.3000017
+      world_yaw: -0.2999989
       xyz:
-      - -4.8e-06
-      - -3.5e-06
-      - 0.0750009
+      - -4.2e-06
+      - -3.1e-06
+      - 0.075001
       quat_xyzw:
       - 1.0
-      - -8.7e-07
-      - -2.35e-06
-      - 2.98e-06
+      - 5.6e-07
+      - -1.02e-06
+      - 1.69e-06
 - name: pick_large
   cost: 50
   demos: 1
@@ -140,43 +140,43 @@ actions:
   - move:
       ref: ?largebutton
       mode: joint
-      world_yaw: 3.9e-06
+      world_yaw: 1.08e-05
       xyz:
-      - -4.6e-06
-      - -5.3e-06
-      - 0.0719964
+      - -3.6e-06
+      - -5.4e-06
+      - 0.0719965
       quat_xyzw:
       - 1.0
-      - -1.98e-06
-      - -5.97e-06
-      - 1.98e-06
+      - 1.5e-06
+      - -3.42e-06
+      - 1.74e-06
   - move:
       ref: ?largebutton
       mode: linear
-      world_yaw: 6.4e-06
+      world_yaw: 8.8e-06
       xyz:
-      - -6.7e-06
+      - -6.2e-06
       - 2.0e-07
-      - 0.0120013
+      - 0.0120014
       quat_xyzw:
       - 1.0
-      - -7.1e-07
-      - -2.04e-06
-      - 5.1e-07
+      - 5.0e-07
+      - -8.8e-07
+      - 3.4e-07
   - close
   - move:
       ref: ?largebutton
       mode: linear
-      world_yaw: 6.3e-06
+      world_yaw: 7.4e-06
       xyz:
-      - -7.8e-06
-      - -1.1e-06
-      - 0.0720017
+      - -5.9e-06
+      - 4.0e-07
+      - 0.0720018
       quat_xyzw:
       - 1.0
-      - -7.7e-07
-      - -4.88e-06
-      - 3.39e-06
+      - -2.2e-07
+      - 2.0e-08
+      - -2.3e-07
 - name: pick_small
   cost: 50
   demos: 1
@@ -197,43 +197,43 @@ actions:
   - move:
       ref: ?smallbutton
       mode: joint
-      world_yaw: 2.11e-05
+      world_yaw: 2.67e-05
       xyz:
-      - -4.0e-07
-      - -2.8e-06
-      - 0.0729983
+      - 1.4e-06
+      - -2.5e-06
+      - 0.0729985
       quat_xyzw:
       - 1.0
-      - -3.52e-06
-      - -1.13e-06
-      - 1.63e-06
+      - -7.2e-07
+      - 3.34e-06
+      - 3.9e-07
   - move:
       ref: ?smallbutton
       mode: linear
-      world_yaw: 2.71e-05
+      world_yaw: 2.87e-05
       xyz:
-      - -6.2e-06
-      - 0.0
+      - -5.9e-06
+      - 1.0e-07
       - 0.0130013
       quat_xyzw:
       - 1.0
-      - -5.0e-07
-      - -1.44e-06
-      - 4.1e-07
+      - 2.9e-07
+      - -5.1e-07
+      - 2.2e-07
   - close
   - move:
       ref: ?smallbutton
       mode: linear
-      world_yaw: -7.01e-05
+      world_yaw: 2.81e-05
       xyz:
-      - -7.0e-07
-      - 1.77e-05
-      - 0.0730001
+      - -5.7e-06
+      - 2.0e-07
+      - 0.0730017
       quat_xyzw:
       - 1.0
-      - -4.911e-05
-      - 1.951e-05
-      - -4.01e-05
+      - 1.0e-08
+      - -4.0e-08
+      - 0.0
 - name: take_out_small
   cost: 50
   demos: 1
@@ -257,40 +257,40 @@ actions:
   - move:
       ref: ?slot
       mode: joint
-      world_yaw: -0.3000025
+      world_yaw: -0.2999974
       xyz:
-      - -1.2e-06
+      - -7.0e-07
       - -1.5e-06
-      - 0.0749997
+      - 0.0749998
       quat_xyzw:
       - 1.0
-      - -1.26e-06
-      - -2.82e-06
-      - 4.04e-06
+      - 1.31e-06
+      - -1.91e-06
+      - 3.69e-06
   - move:
       ref: ?slot
       mode: linear
-      world_yaw: -0.3000019
+      world_yaw: -0.2999991
       xyz:
-      - -4.8e-06
-      - -3.8e-06
-      - 0.0150008
+      - -4.1e-06
+      - -3.2e-06
+      - 0.015001
       quat_xyzw:
       - 1.0
-      - -9.4e-07
-      - -1.94e-06
-      - 2.57e-06
+      - 4.4e-07
+      - -5.2e-07
+      - 9.0e-07
   - close
   - move:
       ref: ?slot
       mode: linear
-      world_yaw: -0.3000236
+      world_yaw: -0.3000001
       xyz:
-      - -1.8e-06
-      - 2.1e-06
+      - -4.0e-06
+      - -2.8e-06
       - 0.0750014
       quat_xyzw:
       - 1.0
-      - -1.18e-05
-      - 6.0e-06
-      - -1.203e-05
+      - -5.0e-08
+      - 1.0e-08
+      - -1.0e-07

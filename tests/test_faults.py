@@ -1,0 +1,92 @@
+"""Injected faults are noticed from the robot's own signals and fresh perception, and recovered from
+where the world allows it; where it does not, the report says why. Judged from simulator truth."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.cell import Cell
+from app.faults import FaultError, FaultInjector, parse_fault
+from app.judge import truth_state
+from app.scene import parse_scene
+from app.solve import parse_goals, solve
+from domains import library
+from perception.oracle import OraclePerception
+
+ACTIONS = library.load()
+SCENE = {
+    "seed": 3,
+    "objects": {
+        "board2": {"xy": [0.46, -0.16], "yaw": 0.2},
+        "board3": {"xy": [0.44, 0.13], "yaw": -0.35},
+        "red_button": {"xy": [0.36, -0.01]},
+        "arrow_button": {"xy": [0.56, 0.03]},
+    },
+}
+GOAL = ["is_button_in_slot(red_button, board3_slot2)"]
+
+
+def run(fault: str, seed: int = 0, scene=SCENE):
+    spec = parse_scene(scene)
+    with Cell(spec) as cell:
+        report = solve(
+            cell,
+            ACTIONS,
+            parse_goals(GOAL, spec.object_names),
+            OraclePerception(),
+            faults=FaultInjector([parse_fault(fault)], seed=seed),
+        )
+        truth = truth_state(cell)
+    assert report.faults and report.faults[0]["fired"], report.faults
+    return report, truth
+
+
+def test_jam_is_detected_and_the_insert_retried():
+    r, _ = run("jam@2")
+    assert r.success and r.replans == 1
+    jam = next(e for e in r.events if e["event"] == "jammed")
+    assert jam["above_mm"] > 1.5 and jam["force_N"] > 40
+
+
+def test_nudged_button_is_missed_then_found_again():
+    r, _ = run("nudge@1")
+    assert r.success and r.replans == 1
+    assert any(e["event"] == "grasp miss" for e in r.events)
+
+
+def test_missed_detection_fails_a_check_then_recovers():
+    r, _ = run("miss@2")
+    assert r.success and r.replans == 1
+    assert any("missing" in e["detail"] for e in r.log if e["status"] == "FAILURE")
+
+
+def test_pose_noise_is_recovered_from():
+    r, _ = run("noise@2:4")
+    assert r.success
+
+
+def test_dropped_button_is_picked_again_or_reported_unpickable():
+    r, truth = run("drop@1")
+    assert any(e["event"] == "lost grasp" for e in r.events)
+    assert any("missing is_grasped(red_button, gripper)" in e["detail"] for e in r.log)
+    if r.success:
+        assert r.replans >= 1 and len(r.plans) >= 2
+    else:  # it landed on its side: not pickable by the taught top-down skills, and the report says so
+        assert r.status == "unsolvable"
+        assert "not pickable" in r.log[-1]["detail"] and "red_button" in r.log[-1]["detail"]
+        assert "is_on_table(red_button)" not in truth
+
+
+def test_button_on_its_side_is_reported_not_pickable():
+    scene = {**SCENE, "objects": {**SCENE["objects"], "red_button": {"xy": [0.36, -0.01], "resting": "side"}}}
+    spec = parse_scene(scene)
+    with Cell(spec) as cell:
+        r = solve(cell, ACTIONS, parse_goals(GOAL, spec.object_names), OraclePerception())
+    assert r.status == "unsolvable" and not r.success
+    assert "not pickable by the taught skills" in r.log[-1]["detail"] and "red_button" in r.log[-1]["detail"]
+
+
+@pytest.mark.parametrize("text", ["jam", "jam@x", "melt@1", "jam@0"])
+def test_malformed_fault_is_refused(text):
+    with pytest.raises(FaultError, match="fault"):
+        parse_fault(text)

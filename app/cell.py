@@ -21,6 +21,7 @@ from domains.buttons.catalogue import BOARDS, BUTTONS, CATALOGUE
 from domains.meshes import board_files, button_files, marker_files
 from perception.camera import gl_view, look_at
 from skills.arm import Arm
+from skills.collision import CollisionChecker
 from skills.gripper import Gripper
 from skills.ik import Kinematics
 from skills.motion import Motion
@@ -108,6 +109,8 @@ class Cell:
             self.step()
         self.camera_pose = look_at(self.scene.camera.eye, self.scene.camera.target)
         self.camera_body = self._add_camera_body()
+        obstacles = {"table": self.table, "camera": self.camera_body, **self.bodies}
+        self.checker = CollisionChecker(self.arm, obstacles)
 
     def _add_marker(self) -> int:
         m = self.scene.marker

@@ -19,6 +19,7 @@ from domains.learn import WORLD, Move
 from perception.plugin import Detection, Observation, Perception
 from perception.scene import MIN_HELD_WIDTH, SceneManager
 from skills.ik import UnreachableError
+from skills.motion import CollisionError
 
 
 def retarget(ref_pose: np.ndarray, relative: np.ndarray, symmetric: bool, world_yaw: float) -> np.ndarray:
@@ -54,6 +55,7 @@ class CellExecutor:
     events: list[dict] = field(default_factory=list)
     references: dict[int, str] = field(default_factory=dict)  # action index -> its first reference object
     use_perceive_pose: bool = True  # off only while a person holds the arm (kinesthetic teaching)
+    released: str | None = None  # the part the last `open` let go of
     _fresh: bool = False
     _state: frozenset = frozenset()
     _started: set = field(default_factory=set)
@@ -75,7 +77,10 @@ class CellExecutor:
     def go_to_perceive_pose(self) -> None:
         """Out of the camera's view of the workspace before looking (a no-op when already there)."""
         if self.use_perceive_pose and np.max(np.abs(self.cell.arm.q() - PERCEIVE_Q)) > 1e-3:
-            self.cell.motion.move_joints(PERCEIVE_Q, "perceive_pose")
+            try:
+                self.cell.motion.move_joints(PERCEIVE_Q, "perceive_pose", check=self.checks())
+            except CollisionError as exc:  # look from where the arm is rather than hit something
+                self.events.append({"event": "refused", "label": "perceive_pose", "why": str(exc)})
 
     def perceive(self, action: int = 0) -> frozenset:
         """State from fresh perception, taken from the perceive pose; cached until the robot next moves."""
@@ -107,6 +112,27 @@ class CellExecutor:
         return None if board_pose is None else board.slot_poses(board_pose)[name]
 
     # -- acting -------------------------------------------------------------------------------
+    def checks(self, ref: str | None = None):
+        """The collision policy for a move: transits may touch nothing; the taught straight-line moves
+        may touch the part at hand (the reference, the board of a reference slot, and any button within
+        5 cm of the tool as the move starts: the one being grasped or just released), and a held part
+        may touch those and the table it is lifted from."""
+        held = self.cell.gripper.held
+        near = {ref.split("_slot")[0]} if ref and ref != WORLD else set()
+        tcp = self.cell.arm.tcp_pose()[:3, 3]
+        near |= {b for b in (self.believed_held, self.released) if b}  # the part in hand or just let go
+        for b in BUTTONS:  # as perceived: the executor knows parts only through perception
+            pose = self.perceived_pose(b) if b in self.cell.bodies else None
+            if pose is not None and np.linalg.norm(pose[:3, 3] - tcp) < 0.05:
+                near.add(b)
+
+        def check(trajectory, linear: bool):
+            if not linear:
+                return self.cell.checker.check(trajectory, held)
+            return self.cell.checker.check(trajectory, held, frozenset(near), frozenset(near | {"table"}))
+
+        return check
+
     def move(self, step: Move, bindings: dict[str, str], label: str, action: int = 0) -> str | None:
         ref = bindings.get(step.ref, step.ref)
         if action and action not in self._started:
@@ -129,19 +155,21 @@ class CellExecutor:
             if guarded:
                 if self.faults is not None:
                     target = P.make(self.faults.insertion_offset(action)) @ target
-                result, force = self.cell.motion.move_guarded(target, label)
+                result, force = self.cell.motion.move_guarded(target, label, check=self.checks(ref))
             elif step.mode == "linear":
-                result = self.cell.motion.move_linear(target, label)
+                result = self.cell.motion.move_linear(target, label, check=self.checks(ref))
             else:
-                result = self.cell.motion.move_to(target, label)
-        except (UnreachableError, ValueError) as exc:
+                result = self.cell.motion.move_to(target, label, check=self.checks(ref))
+        except (UnreachableError, CollisionError, ValueError) as exc:
+            self.events.append({"event": "refused", "label": label, "why": str(exc)})
             return str(exc)
         self.events.append({"event": "move", "label": label, "error_mm": result.position_error * 1000})
         if guarded and result.stopped_early:
             above = float((P.inverse(target) @ result.reached)[2, 3] * -1)  # tool z points down
             if above > JAM_HEIGHT:
                 self.events.append({"event": "jammed", "label": label, "above_mm": above * 1000, "force_N": force})
-                self.cell.motion.move_linear(P.make((0, 0, RETREAT)) @ self.cell.arm.tcp_pose(), "retreat from jam")
+                up = P.make((0, 0, RETREAT)) @ self.cell.arm.tcp_pose()
+                self.cell.motion.move_linear(up, "retreat from jam", check=self.checks(ref))
                 return f"{label}: jammed {above * 1000:.1f} mm above the seat with {force:.0f} N on the wrist"
             return None  # stopped on its seat: the force is the seat pushing back
         if step.mode == "linear" and not descending and self.believed_held is not None and self.faults is not None:
@@ -157,7 +185,7 @@ class CellExecutor:
         self._fresh = False
         if command == "open":
             self.cell.gripper.open()
-            self.believed_held = None
+            self.released, self.believed_held = self.believed_held, None
             return None
         grasp = self.cell.gripper.close()
         if grasp.width < MIN_HELD_WIDTH:
@@ -165,7 +193,8 @@ class CellExecutor:
             # What a robot does after closing on air: open again and back off straight up, so the next
             # attempt starts as taught (fingers open) and nothing is swept by a low joint move.
             self.cell.gripper.open()
-            self.cell.motion.move_linear(P.make((0, 0, RETREAT)) @ self.cell.arm.tcp_pose(), "retreat from miss")
+            up = P.make((0, 0, RETREAT)) @ self.cell.arm.tcp_pose()
+            self.cell.motion.move_linear(up, "retreat from miss", check=self.checks(expect))
             return f"grasp missed: the fingers closed to {grasp.width * 1000:.1f} mm with nothing between them"
         self.believed_held = expect
         return None

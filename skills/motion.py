@@ -1,8 +1,11 @@
-"""Moves the tool to poses: IK, a jerk-limited trajectory, execution, and a check of where it ended.
+"""Moves the tool to poses: IK, a jerk-limited trajectory, a collision check, execution, and a check of
+where it ended.
 
-Every move is planned completely before the arm stirs, so an unreachable target leaves the robot
-where it was; every executed move is measured afterwards, so a move that did not arrive is reported
-with its error instead of being assumed.
+Every move is planned and checked completely before the arm stirs, so an unreachable or colliding
+target leaves the robot where it was; a transit whose direct joint path would hit something is routed
+over a transit height instead (up, across, down), and refused, naming the link and the body, when that
+route collides too. Every executed move is measured afterwards, so a move that did not arrive is
+reported with its error instead of being assumed.
 """
 
 from __future__ import annotations
@@ -21,6 +24,14 @@ from skills.trajectory import JointTrajectory, cartesian_line, point_to_point
 POSITION_TOLERANCE = 0.001  # m, where a finished move must put the tcp
 ROTATION_TOLERANCE = np.radians(0.5)
 GUARD_FORCE = 45.0  # N beyond the static load: above a good insertion (14-32 N measured), below the 60 N grasp
+TRANSIT_HEIGHT = 0.20  # m above the table: clear of boards, buttons and a held part
+
+# check(trajectory, linear) -> a collision description, or None when the trajectory is clear
+Check = Callable[[JointTrajectory, bool], object | None]
+
+
+class CollisionError(ValueError):
+    """A move refused before it started because it would hit something; the message names both."""
 
 
 @dataclass(frozen=True)
@@ -44,19 +55,24 @@ class Motion:
         self.kin = kinematics
         self.rng = np.random.default_rng(seed)
         self.speed_scale = speed_scale
+        self.routed = 0  # transits that went over the transit height to avoid a collision
 
     def _ik(self, target: np.ndarray, q_ref: np.ndarray, name: str) -> np.ndarray:
         return self.kin.solve(target, q_ref, rng=self.rng, name=name).q
 
-    def plan_joint(self, target: np.ndarray, name: str = "target") -> JointTrajectory:
-        q0 = self.arm.q()
-        q1 = self._ik(target, q0, name)
+    def _p2p(self, q0, q1) -> JointTrajectory:
         return point_to_point(
             q0, q1, self.kin.velocity_limit * self.speed_scale, ARM_ACCELERATION_LIMIT, ARM_JERK_LIMIT
         )
 
-    def plan_linear(self, target: np.ndarray, name: str = "target", speed: float = 0.05) -> JointTrajectory:
-        q0 = self.arm.q()
+    def plan_joint(self, target: np.ndarray, name: str = "target", q_start=None) -> JointTrajectory:
+        q0 = self.arm.q() if q_start is None else np.asarray(q_start, float)
+        return self._p2p(q0, self._ik(target, q0, name))
+
+    def plan_linear(
+        self, target: np.ndarray, name: str = "target", speed: float = 0.05, q_start=None
+    ) -> JointTrajectory:
+        q0 = self.arm.q() if q_start is None else np.asarray(q_start, float)
         start = self.kin.fk(q0)
 
         def step_ik(pose: np.ndarray, q_prev: np.ndarray) -> np.ndarray:
@@ -67,6 +83,16 @@ class Motion:
 
         return cartesian_line(start, target, q0, step_ik, max_speed=speed)
 
+    def plan_transit(self, target: np.ndarray, name: str) -> list[JointTrajectory]:
+        """Up to the transit height, across in joint space, down onto the target."""
+        here = self.kin.fk(self.arm.q())
+        up = P.make((here[0, 3], here[1, 3], max(TRANSIT_HEIGHT, here[2, 3])), here[:3, :3])
+        over = P.make((target[0, 3], target[1, 3], max(TRANSIT_HEIGHT, target[2, 3])), target[:3, :3])
+        rise = self.plan_linear(up, f"{name} (rise)", speed=0.1)
+        across = self.plan_joint(over, f"{name} (across)", q_start=rise.positions[-1])
+        down = self.plan_linear(target, f"{name} (descend)", speed=0.1, q_start=across.positions[-1])
+        return [rise, across, down]
+
     def run(
         self, trajectory: JointTrajectory, target: np.ndarray, name: str, monitor: Callable[[int], bool] | None = None
     ) -> MoveResult:
@@ -76,9 +102,21 @@ class Motion:
         stopped = monitor is not None and ticks < len(trajectory.positions)
         return MoveResult(name, target, reached, dp, dr, ticks * trajectory.dt, stopped)
 
-    def move_to(self, target: np.ndarray, name: str = "target") -> MoveResult:
-        """Joint-space move; raises UnreachableError before moving if IK has no solution."""
-        return self.run(self.plan_joint(target, name), target, name)
+    def move_to(self, target: np.ndarray, name: str = "target", check: Check | None = None) -> MoveResult:
+        """Joint-space move; raises UnreachableError or CollisionError before moving."""
+        direct = self.plan_joint(target, name)
+        hit = check(direct, False) if check else None
+        if hit is None:
+            return self.run(direct, target, name)
+        route = self.plan_transit(target, name)
+        for part, linear in zip(route, (True, False, True), strict=True):
+            again = check(part, linear)
+            if again is not None:
+                raise CollisionError(f"{name} refused: {hit}; over the transit height: {again}")
+        self.routed += 1
+        for part in route:
+            self.arm.execute(part)
+        return self.run(_hold(route[-1]), target, name)
 
     def move_linear(
         self,
@@ -86,12 +124,22 @@ class Motion:
         name: str = "target",
         speed: float = 0.05,
         monitor: Callable[[int], bool] | None = None,
+        check: Check | None = None,
     ) -> MoveResult:
         """Straight-line tool move (approach, insertion, retreat)."""
-        return self.run(self.plan_linear(target, name, speed), target, name, monitor)
+        traj = self.plan_linear(target, name, speed)
+        hit = check(traj, True) if check else None
+        if hit is not None:
+            raise CollisionError(f"{name} refused: {hit}")
+        return self.run(traj, target, name, monitor)
 
     def move_guarded(
-        self, target: np.ndarray, name: str, force_limit: float = GUARD_FORCE, speed: float = 0.02
+        self,
+        target: np.ndarray,
+        name: str,
+        force_limit: float = GUARD_FORCE,
+        speed: float = 0.02,
+        check: Check | None = None,
     ) -> tuple[MoveResult, float]:
         """Straight-line move that stops when the wrist feels more than `force_limit` newtons beyond
         what it felt at the start (the gripper's and the part's weight): a force-limited descent.
@@ -104,12 +152,27 @@ class Motion:
             peak[0] = max(peak[0], felt)
             return felt > force_limit
 
-        return self.move_linear(target, name, speed, monitor), peak[0]
+        return self.move_linear(target, name, speed, monitor, check), peak[0]
 
-    def move_joints(self, q_goal, name: str = "joint target") -> MoveResult:
+    def move_joints(self, q_goal, name: str = "joint target", check: Check | None = None) -> MoveResult:
         """Joint-space move to a named configuration (home, perceive pose)."""
         q_goal = np.asarray(q_goal, float)
-        traj = point_to_point(
-            self.arm.q(), q_goal, self.kin.velocity_limit * self.speed_scale, ARM_ACCELERATION_LIMIT, ARM_JERK_LIMIT
-        )
+        traj = self._p2p(self.arm.q(), q_goal)
+        hit = check(traj, False) if check else None
+        if hit is not None:
+            target = self.kin.fk(q_goal)
+            route = self.plan_transit(target, name)
+            for part, linear in zip(route, (True, False, True), strict=True):
+                again = check(part, linear)
+                if again is not None:
+                    raise CollisionError(f"{name} refused: {hit}; over the transit height: {again}")
+            self.routed += 1
+            for part in route:
+                self.arm.execute(part)
+            traj = self._p2p(self.arm.q(), q_goal)
         return self.run(traj, self.kin.fk(q_goal), name)
+
+
+def _hold(trajectory: JointTrajectory) -> JointTrajectory:
+    """A zero-length trajectory at the end of another: 'stay and settle', to measure where it ended."""
+    return JointTrajectory(trajectory.positions[-1:], np.zeros_like(trajectory.positions[-1:]), trajectory.dt)

@@ -89,3 +89,38 @@ def test_a_demo_that_changes_nothing_is_refused():
     s = state("is_gripper_empty(gripper)")
     with pytest.raises(LearningError, match="changed nothing"):
         learn_action("wave", s, s, [], vocabulary())
+
+
+def test_shipped_demos_reproduce_the_thesis_example_actions():
+    """Written from the thesis, not from the shipped file: pick (gripper, small button; pre
+    is_gripper_empty; eff is_grasped, not is_gripper_empty; +50) and insert (button, gripper, slot;
+    pre is_grasped, is_slot_empty; eff is_gripper_empty, is_button_in_slot, not is_grasped, not
+    is_slot_empty; +50). The one documented addition is is_on_table on the pick."""
+    from domains import library
+
+    actions = {a.schema.name: a.schema for a in library.load()}
+    pick, insert = actions["pick_small"], actions["insert_small"]
+
+    def kinds(schema):
+        return sorted(t for _, t in schema.parameters)
+
+    def preds(atoms):
+        return sorted(a.predicate for a in atoms)
+
+    assert kinds(pick) == ["Gripper", "SmallButton"] and pick.cost == 50
+    assert preds(pick.preconditions) == ["is_gripper_empty", "is_on_table"]
+    assert preds(pick.add) == ["is_grasped"] and preds(pick.delete) == ["is_gripper_empty", "is_on_table"]
+    assert kinds(insert) == ["Gripper", "Slot", "SmallButton"] and insert.cost == 50
+    assert preds(insert.preconditions) == ["is_grasped", "is_slot_empty"]
+    assert preds(insert.add) == ["is_button_in_slot", "is_gripper_empty"]
+    assert preds(insert.delete) == ["is_grasped", "is_slot_empty"]
+
+
+def test_shipped_domain_stays_plain_typed_strips():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "domains/buttons/domain.pddl").read_text()
+    assert "(:requirements :strips :typing :action-costs)" in text
+    for feature in ("(=", ":equality", ":numeric-fluents", ":negative-preconditions", "(or ", "forall", "when"):
+        assert feature not in text
+    assert text.count("(increase (total-cost)") == 5

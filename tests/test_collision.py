@@ -1,0 +1,96 @@
+"""Motions are checked against the world before they run: a board in the way is flown over at the
+transit height, and a target inside an obstacle is refused naming the link and the body."""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from app.cell import PERCEIVE_Q, Cell
+from app.scene import parse_scene
+from domains import pose as P
+from skills.motion import CollisionError
+from skills.scripted import DOWN
+
+SCENE = {"seed": 2, "objects": {"board3": {"xy": [0.45, 0.0], "yaw": 0.0}, "red_button": {"xy": [0.35, 0.25]}}}
+
+
+@pytest.fixture
+def cell():
+    c = Cell(parse_scene(SCENE))
+    yield c
+    c.close()
+
+
+def check_for(cell):
+    return lambda traj, linear: cell.checker.check(traj, cell.gripper.held)
+
+
+def touched(cell, body) -> bool:
+    return bool(pb.getContactPoints(bodyA=cell.robot, bodyB=body, physicsClientId=cell.client))
+
+
+def test_a_board_in_the_path_is_flown_over_not_hit(cell):
+    board = cell.bodies["board3"]
+    low = 0.028  # tcp height: the fingertips pass 16 mm above the table, below the board top at 20 mm
+    start = P.make((0.45, -0.12, low), P.rot_z(np.pi / 2) @ DOWN)
+    goal = P.make((0.45, 0.12, low), P.rot_z(np.pi / 2) @ DOWN)
+    cell.motion.move_to(start, "start", check=check_for(cell))
+    direct = cell.motion.plan_joint(goal, "goal")
+    assert cell.checker.check(direct, None) is not None  # the straight joint path would hit the board
+    hits = []
+    original = cell.step
+
+    def watched_step():
+        original()
+        hits.append(touched(cell, board))
+
+    cell.arm.step = watched_step
+    result = cell.motion.move_to(goal, "across the board", check=check_for(cell))
+    assert result.ok and cell.motion.routed == 1
+    assert not any(hits)
+
+
+def test_a_target_inside_a_board_is_refused_and_nothing_moves(cell):
+    slot = cell.slot_pose("board3_slot1")
+    inside = P.make((0, 0, -0.004)) @ P.make(slot[:3, 3] + [0.0, 0.03, 0.0], DOWN)  # a finger in the board
+    before = cell.arm.q()
+    with pytest.raises(CollisionError, match=r"(finger_left|finger_right|gripper_base) would come within .* of board3"):
+        cell.motion.move_to(inside, "into the board", check=check_for(cell))
+    assert np.allclose(cell.arm.q(), before)
+
+
+def test_the_camera_is_an_obstacle(cell):
+    eye = np.array(cell.scene.camera.eye)
+    near_camera = P.make(eye + [0.0, 0.0, -0.16], DOWN)
+    with pytest.raises(CollisionError, match="camera"):
+        cell.motion.move_to(near_camera, "at the camera", check=check_for(cell))
+
+
+def test_check_restores_the_world_exactly(cell):
+    q = cell.arm.q()
+    button = cell.pose("red_button")
+    traj = cell.motion.plan_joint(P.make((0.4, 0.1, 0.1), DOWN))
+    cell.checker.check(traj, None)
+    assert np.allclose(cell.arm.q(), q) and np.allclose(cell.pose("red_button"), button)
+
+
+def test_perceive_pose_leaves_the_workspace_free_of_robot_pixels(cell):
+    import cv2
+
+    cell.motion.move_joints(PERCEIVE_Q, "perceive_pose")
+    frame = cell.render(segmentation=True)
+    robot = (frame.segmentation & ((1 << 24) - 1)) == cell.robot
+    corners = np.array([[x, y, 0.0] for x, y in [(0.2, -0.42), (0.66, -0.42), (0.66, 0.36), (0.2, 0.36)]])
+    cam = P.inverse(cell.camera_pose)
+    uv = frame.intrinsics.project(corners @ cam[:3, :3].T + cam[:3, 3]).astype(np.int32)
+    workspace = np.zeros(robot.shape, np.uint8)
+    cv2.fillPoly(workspace, [uv], 1)
+    assert workspace.sum() > 100_000  # the workspace covers much of the image
+    assert not (robot & (workspace > 0)).any()
+    # ...while a pose over the table does put the robot in view (the test can fail)
+    cell.motion.move_to(P.make((0.45, 0.0, 0.15), DOWN), "over the table")
+    frame = cell.render(segmentation=True)
+    robot = (frame.segmentation & ((1 << 24) - 1)) == cell.robot
+    assert (robot & (workspace > 0)).sum() > 1000

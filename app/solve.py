@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field
 
 from py_trees.common import Status
 
-from app.cell import HOME_Q, Cell
+from app.cell import Cell
 from app.executor import CellExecutor
 from app.faults import FaultInjector
 from app.judge import truth_state
@@ -22,7 +22,6 @@ from domains.learn import LearnedAction
 from domains.planner import plan
 from perception.plugin import Perception
 from perception.scene import SceneManager
-from skills.trajectory import point_to_point
 from skills.trees import ascii_tree, plan_tree, render_png, setup_tree, tick_to_end
 
 DEFAULT_MAX_REPLANS = 3
@@ -94,12 +93,6 @@ def parse_goals(texts: list[str], objects: list[str]) -> list[Atom]:
     return [vocab.parse(t) for t in texts]
 
 
-def go_home(cell: Cell) -> None:
-    """Back to the tucked home configuration (joint move), out of the workspace."""
-    traj = point_to_point(cell.arm.q(), HOME_Q, cell.kin.velocity_limit * 0.5, 4.0, 40.0)
-    cell.arm.execute(traj)
-
-
 def solve(
     cell: Cell,
     actions: list[LearnedAction],
@@ -155,7 +148,8 @@ def solve(
         if attempt < max_replans:
             replans += 1
             executor._fresh = False
-    go_home(cell)
+    executor.go_to_perceive_pose()  # home, out of the workspace, collision-checked like every move
+    cell.wait(1.0)  # judge a settled world: one second after the last release and retreat
     executor._fresh = False
     final = executor.perceive()
     truth = truth_state(cell)

@@ -12,6 +12,7 @@ from app.teach import DemoError
 from domains.atoms import VocabularyError
 from domains.library import LibraryError
 from domains.planner import PlannerError
+from perception.backgrounds import CalibrationError
 from perception.plugin import PerceptionError
 
 
@@ -171,6 +172,37 @@ def cmd_solve(args) -> int:
     return 0 if report.success else 1
 
 
+def cmd_dataset(args) -> int:
+    from app.cell import Cell
+    from app.scene import SceneSpec
+    from perception.backgrounds import capture, load_backgrounds, load_calibration
+    from perception.dataset import OBJECT_SETS, DatasetConfig, generate
+
+    if args.objects not in OBJECT_SETS:
+        raise CalibrationError(f"unknown object set {args.objects!r}; available: {', '.join(OBJECT_SETS)}")
+    if args.backgrounds:
+        if not args.calibration:
+            raise CalibrationError("--backgrounds needs --calibration FILE (OpenCV YAML or JSON with K and distortion)")
+        backgrounds, skipped = load_backgrounds(
+            args.backgrounds, load_calibration(args.calibration), args.marker_id, args.marker_size
+        )
+        source = f"photos {args.backgrounds} with {args.calibration}"
+    elif args.capture:
+        with Cell(SceneSpec(seed=args.seed, placements=())) as cell:
+            backgrounds, skipped = capture(cell, args.capture, args.distance, seed=args.seed)
+        source = f"captured in the cell: {args.capture} photos, {args.distance}"
+    else:
+        raise CalibrationError("give --capture N (photos taken in the cell) or --backgrounds DIR --calibration FILE")
+    for f, why in skipped:
+        print(f"skipped {f}: {why}")
+    print(f"backgrounds: {len(backgrounds)} usable, {len(skipped)} skipped ({source})")
+    config = DatasetConfig(objects=args.objects, n=args.n, seed=args.seed, source=source)
+    summary = generate(args.out, backgrounds, config, skipped, workers=args.workers)
+    print(f"dataset: {args.out}: {summary['images_per_split']} images, labels {summary['labels']}")
+    print(f"placement: {summary['placement']}; preview: {Path(args.out) / 'preview.png'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="teachcell", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -223,6 +255,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="inject a fault (repeatable): jam, drop, nudge, miss or noise at the STEP-th plan action",
     )
     p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("dataset", help="augmented-reality 6D pose datasets in the BOP format")
+    dsub = p.add_subparsers(dest="dataset_command", required=True)
+    g = dsub.add_parser("generate", help="photos of the table + placed, rendered objects -> BOP dataset")
+    g.add_argument("--objects", default="buttons", help="object set (default buttons)")
+    g.add_argument("--capture", type=int, help="take N background photos in the cell around the marker")
+    g.add_argument("--distance", default="near", help="capture distance: near (~28 cm), far (~49 cm) or mixed")
+    g.add_argument("--backgrounds", help="folder of real photos of the table with the marker")
+    g.add_argument("--calibration", help="calibration of those photos (OpenCV YAML or JSON: K, distortion)")
+    g.add_argument("--marker-id", type=int, default=0, help="ArUco id (DICT_4X4_50) in the photos (default 0)")
+    g.add_argument("--marker-size", type=float, default=0.06, help="marker black side, m (default 0.06)")
+    g.add_argument("--n", type=int, default=100, help="images to generate (default 100)")
+    g.add_argument("--out", required=True, help="dataset folder (re-run with the same arguments to resume)")
+    g.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    g.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    g.set_defaults(func=cmd_dataset)
     return parser
 
 
@@ -230,6 +278,15 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, VocabularyError, DemoError, LibraryError, PerceptionError, PlannerError, FaultError) as exc:
+    except (
+        SceneError,
+        VocabularyError,
+        DemoError,
+        LibraryError,
+        PerceptionError,
+        PlannerError,
+        FaultError,
+        CalibrationError,
+    ) as exc:
         print(f"teachcell: error: {exc}", file=sys.stderr)
         return 2

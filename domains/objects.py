@@ -92,7 +92,7 @@ class ButtonSpec:
         tilt, (a1, r1) = max((float(np.arctan2(r - r0, a - a0)), (a, r)) for a, r in rims if a > a0 + 1e-9)
         d = np.array([a1 - a0, r1 - r0]) / np.hypot(a1 - a0, r1 - r0)
         height = abs(d[0] * r0 - d[1] * a0)  # distance from the centre to the support line
-        c, s = np.cos(np.pi / 2 + tilt), np.sin(np.pi / 2 + tilt)
+        c, s = np.cos(np.pi / 2 - tilt), np.sin(np.pi / 2 - tilt)  # the wide (head) end rides higher
         side = P.make((0, 0, height), np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]))
         return (RestingPose("upright", upright, 0.7), RestingPose("side", side, 0.3))
 

@@ -1,0 +1,76 @@
+"""The table's pose from the printed ArUco marker: what makes a photo usable for AR data and the cell
+camera calibratable.
+
+The marker frame is the table-surface frame: origin at the marker's centre, x along its top edge to
+the right as printed, y toward its top, z out of the table. Photos are checked before use: no marker,
+a marker too near the border (its corners are where lens distortion and cropping bite) and a blurred
+photo (variance of the Laplacian) are rejected with the reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from domains import pose as P
+from domains.meshes import MARKER_DICT
+
+BORDER_PX = 20  # a marker corner closer than this to the image edge is rejected
+MIN_SHARPNESS = 15.0  # variance of the Laplacian below this: too blurred
+
+
+@dataclass(frozen=True)
+class MarkerPose:
+    camera_to_marker: np.ndarray  # marker (table) frame in the camera frame, 4x4
+    corners: np.ndarray  # (4, 2) pixels: top-left, top-right, bottom-right, bottom-left
+    reprojection_px: float
+
+
+class MarkerNotFoundError(ValueError):
+    """No usable marker in a photo; the message says why (one line)."""
+
+
+def sharpness(image: np.ndarray) -> float:
+    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+    return float(cv2.Laplacian(grey, cv2.CV_64F).var())
+
+
+def detect(image: np.ndarray, K: np.ndarray, distortion, marker_id: int, size: float) -> MarkerPose:
+    """Find marker `marker_id` (black side `size` m) and solve its pose; raises MarkerNotFoundError."""
+    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX  # sub-pixel corners: depth hangs on them
+    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(MARKER_DICT), params)
+    corners, ids, _ = detector.detectMarkers(grey)
+    if ids is None or marker_id not in ids.ravel():
+        seen = [] if ids is None else sorted(int(i) for i in ids.ravel())
+        raise MarkerNotFoundError(f"no marker {marker_id} found" + (f" (saw ids {seen})" if seen else ""))
+    c = corners[list(ids.ravel()).index(marker_id)].reshape(4, 2).astype(np.float64)
+    h, w = grey.shape
+    if (
+        c[:, 0].min() < BORDER_PX
+        or c[:, 1].min() < BORDER_PX
+        or c[:, 0].max() > w - BORDER_PX
+        or c[:, 1].max() > h - BORDER_PX
+    ):
+        raise MarkerNotFoundError(f"marker {marker_id} is within {BORDER_PX} px of the image border")
+    s = size / 2
+    obj = np.array([[-s, s, 0], [s, s, 0], [s, -s, 0], [-s, -s, 0]], np.float64)
+    dist = np.asarray(distortion, np.float64)
+    ok, rvec, tvec = cv2.solvePnP(obj, c, K, dist, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    if not ok:
+        raise MarkerNotFoundError(f"marker {marker_id} pose could not be solved")
+    proj, _ = cv2.projectPoints(obj, rvec, tvec, K, dist)
+    err = float(np.linalg.norm(proj.reshape(4, 2) - c, axis=1).mean())
+    return MarkerPose(P.make(tvec.ravel(), cv2.Rodrigues(rvec)[0]), c, err)
+
+
+def check_photo(image: np.ndarray, K: np.ndarray, distortion, marker_id: int, size: float) -> MarkerPose:
+    """`detect` plus the sharpness check; raises MarkerNotFoundError with the reason."""
+    found = detect(image, K, distortion, marker_id, size)
+    sharp = sharpness(image)
+    if sharp < MIN_SHARPNESS:
+        raise MarkerNotFoundError(f"too blurred (variance of the Laplacian {sharp:.1f} < {MIN_SHARPNESS})")
+    return found

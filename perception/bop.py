@@ -1,0 +1,112 @@
+"""The BOP dataset format: object models, camera, and per-scene ground truth (mm, OpenCV frames).
+
+Only the parts teachcell writes and reads are here: `models/` (PLY in mm + `models_info.json` with
+diameters and symmetries), `camera.json`, and per scene `rgb/`, `mask/`, `mask_visib/`,
+`scene_camera.json`, `scene_gt.json`, `scene_gt_info.json`. Every file is written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from domains.buttons.catalogue import BOARDS, BUTTONS
+from domains.meshes import board_mesh, button_mesh
+from perception.camera import Intrinsics
+
+UNKNOWN = "unknown_button"
+OBJ_IDS = {"board2": 1, "board3": 2, "red_button": 3, "arrow_button": 4, "safety_button": 5, UNKNOWN: 6}
+# the body each class's model is made from (unknown_button: the red/arrow body they share)
+MODEL_OF = {**{n: n for n in OBJ_IDS if n != UNKNOWN}, UNKNOWN: "red_button"}
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    tmp.replace(path)
+
+
+def atomic_write_json(path: Path, data) -> None:
+    atomic_write_bytes(path, (json.dumps(data, indent=1) + "\n").encode())
+
+
+def atomic_write_png(path: Path, image: np.ndarray) -> None:
+    ok, buf = cv2.imencode(".png", image)
+    if not ok:
+        raise OSError(f"could not encode {path}")
+    atomic_write_bytes(path, buf.tobytes())
+
+
+def model_mesh(name: str):
+    body = MODEL_OF[name]
+    return board_mesh(BOARDS[body]) if body in BOARDS else button_mesh(BUTTONS[body])
+
+
+def symmetries(name: str) -> dict:
+    """BOP symmetry entries (mm). Boards turn into themselves by 180 degrees about z; a plain-faced
+    button about its axis by any angle. The arrow's face design breaks that, so it has none."""
+    if name in BOARDS:
+        r = np.diag([-1.0, -1.0, 1.0, 1.0])
+        return {"symmetries_discrete": [r.ravel().tolist()]}
+    if name == "arrow_button":
+        return {}
+    return {"symmetries_continuous": [{"axis": [0, 0, 1], "offset": [0, 0, 0]}]}
+
+
+def write_models(folder: Path) -> dict:
+    info = {}
+    for name, oid in OBJ_IDS.items():
+        mesh = model_mesh(name).copy()
+        mesh.apply_scale(1000.0)
+        ply = mesh.export(file_type="ply", encoding="ascii")
+        atomic_write_bytes(folder / f"obj_{oid:06d}.ply", ply if isinstance(ply, bytes) else ply.encode())
+        lo, hi = mesh.bounds
+        hull = mesh.convex_hull.vertices
+        diameter = float(max(np.linalg.norm(hull - v, axis=1).max() for v in hull))
+        info[str(oid)] = {
+            "diameter": diameter,
+            "min_x": lo[0],
+            "min_y": lo[1],
+            "min_z": lo[2],
+            "size_x": hi[0] - lo[0],
+            "size_y": hi[1] - lo[1],
+            "size_z": hi[2] - lo[2],
+            **symmetries(name),
+        }
+    info = {
+        k: {kk: (float(vv) if isinstance(vv, np.floating | float) else vv) for kk, vv in v.items()}
+        for k, v in info.items()
+    }
+    atomic_write_json(folder / "models_info.json", info)
+    return info
+
+
+def camera_json(k: Intrinsics) -> dict:
+    return {"cx": k.cx, "cy": k.cy, "fx": k.fx, "fy": k.fy, "width": k.width, "height": k.height, "depth_scale": 1.0}
+
+
+def gt_entry(name: str, camera_to_object: np.ndarray) -> dict:
+    return {
+        "obj_id": OBJ_IDS[name],
+        "cam_R_m2c": camera_to_object[:3, :3].ravel().tolist(),
+        "cam_t_m2c": (camera_to_object[:3, 3] * 1000).tolist(),
+    }
+
+
+def bbox(mask: np.ndarray) -> list[int]:
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        return [-1, -1, 0, 0]
+    return [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]
+
+
+def read_scene(folder: Path) -> tuple[dict, dict, dict]:
+    """(scene_camera, scene_gt, scene_gt_info) of one scene folder, keys as image ids (str)."""
+    return tuple(
+        json.loads((folder / f).read_text()) for f in ("scene_camera.json", "scene_gt.json", "scene_gt_info.json")
+    )

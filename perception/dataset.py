@@ -1,0 +1,286 @@
+"""Augmented-reality dataset generation: backgrounds -> placement -> render -> composite -> BOP.
+
+Each image `i` is made from its own seed (`[seed, i]`) and background, so images can be made in any
+order, in parallel, and again after a kill: a finished image leaves a record in `.records/`, a
+re-run with the same arguments skips it, and the scene files are assembled from the records at the
+end, giving the same dataset as an uninterrupted run. Splits are by background, so no test image
+shares a background with a training image.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from domains.buttons.catalogue import BOARDS, BUTTONS
+from perception import bop
+from perception.backgrounds import Background
+from perception.placement import PlacementConfig, PlacementLog, place_objects
+from perception.render import ObjectRenderer, full_mask, random_light
+from perception.visibility import face_visible
+
+OBJECT_SETS = {"buttons": ["board2", "board3", "red_button", "arrow_button", "safety_button"]}
+LOOK_ALIKES = ("red_button", "arrow_button")
+SPLITS = ("train", "val", "test")
+
+
+@dataclass
+class DatasetConfig:
+    objects: str = "buttons"
+    n: int = 100
+    seed: int = 0
+    split: tuple[float, float, float] = (0.8, 0.1, 0.1)  # fractions of backgrounds
+    placement: PlacementConfig = field(default_factory=PlacementConfig)
+    noise_sigma: float = 2.0  # grey levels of sensor noise on the composite
+    source: str = ""  # how the backgrounds were obtained, for the record
+
+
+def split_of_backgrounds(n_backgrounds: int, fractions, seed: int) -> list[str]:
+    """A split name per background; at least one background in every split when there are three."""
+    order = np.random.default_rng([seed, 7]).permutation(n_backgrounds)
+    n_val = max(1, round(fractions[1] * n_backgrounds)) if n_backgrounds >= 3 else 0
+    n_test = max(1, round(fractions[2] * n_backgrounds)) if n_backgrounds >= 3 else 0
+    out = ["train"] * n_backgrounds
+    for j, b in enumerate(order):
+        if j < n_val:
+            out[b] = "val"
+        elif j < n_val + n_test:
+            out[b] = "test"
+    return out
+
+
+_RENDERER: ObjectRenderer | None = None
+
+
+def _renderer(names: list[str]) -> ObjectRenderer:
+    global _RENDERER  # one private pybullet client per worker process, made on first use
+    if _RENDERER is None:
+        _RENDERER = ObjectRenderer(names)
+    return _RENDERER
+
+
+def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
+    """Place, render and composite image `i`; returns its record (poses in the camera frame)."""
+    rng = np.random.default_rng([config.seed, i])
+    names = OBJECT_SETS[config.objects]
+    log = PlacementLog()
+    placed = place_objects(names, rng, config.placement, log)
+    k = background.intrinsics
+    poses, labels = {}, {}
+    for p in placed:
+        cam = background.table @ p.on_surface
+        uv = k.project(cam[:3, 3][None])[0]
+        if cam[2, 3] <= 0.05 or not (0 <= uv[0] < k.width and 0 <= uv[1] < k.height):
+            log.failures += 1  # outside this photo's view
+            continue
+        poses[p.name] = cam
+        label = p.label
+        if p.name in LOOK_ALIKES and not face_visible(cam, BUTTONS[p.name].face_centre):
+            label = bop.UNKNOWN
+        labels[p.name] = label
+    renderer = _renderer(names)
+    rgb, seg = renderer.render(poses, k, random_light(rng))
+    image = background.image.copy()
+    drawn = seg >= 0
+    image[drawn] = rgb[drawn]
+    if config.noise_sigma > 0:
+        image = np.clip(image + rng.normal(0, config.noise_sigma, image.shape), 0, 255).astype(np.uint8)
+    objects = []
+    for name, cam in poses.items():
+        full = full_mask(name, cam, k)
+        visible = (seg & ((1 << 24) - 1)) == renderer.bodies[name]
+        visible &= drawn
+        objects.append({"name": name, "label": labels[name], "pose": cam.tolist(), "full": full, "visible": visible})
+    slots = {}
+    for p in placed:
+        if p.name in BOARDS and p.name in poses:
+            for s in BOARDS[p.name].slot_names:
+                slots[s] = None
+    for p in placed:
+        if p.slot is not None and p.slot in slots and p.name in poses:
+            slots[p.slot] = p.name
+    return {"image": image, "objects": objects, "slots": slots, "placement": asdict(log)}
+
+
+def _write_image(out: Path, split: str, scene: int, im: int, result: dict) -> dict:
+    folder = out / split / f"{scene:06d}"
+    bop.atomic_write_png(folder / "rgb" / f"{im:06d}.png", cv2.cvtColor(result["image"], cv2.COLOR_RGB2BGR))
+    gts, infos = [], []
+    for g, obj in enumerate(o for o in result["objects"] if o["label"]):
+        bop.atomic_write_png(folder / "mask" / f"{im:06d}_{g:06d}.png", obj["full"].astype(np.uint8) * 255)
+        bop.atomic_write_png(folder / "mask_visib" / f"{im:06d}_{g:06d}.png", obj["visible"].astype(np.uint8) * 255)
+        gts.append(bop.gt_entry(obj["label"], np.array(obj["pose"])))
+        n_all, n_vis = int(obj["full"].sum()), int(obj["visible"].sum())
+        infos.append(
+            {
+                "bbox_obj": bop.bbox(obj["full"]),
+                "bbox_visib": bop.bbox(obj["visible"]),
+                "px_count_all": n_all,
+                "px_count_valid": n_all,
+                "px_count_visib": n_vis,
+                "visib_fract": n_vis / n_all if n_all else 0.0,
+            }
+        )
+    return {
+        "gt": gts,
+        "gt_info": infos,
+        "slots": result["slots"],
+        "placement": result["placement"],
+        "names": [o["name"] for o in result["objects"] if o["label"]],
+    }
+
+
+class _Worker:
+    def __init__(self, out: Path, backgrounds: list[Background], splits: list[str], config: DatasetConfig):
+        self.out, self.backgrounds, self.splits, self.config = out, backgrounds, splits, config
+
+    def __call__(self, i: int) -> int:
+        b = i % len(self.backgrounds)
+        im = i // len(self.backgrounds)
+        record = _write_image(self.out, self.splits[b], b, im, make_image(i, self.backgrounds[b], self.config))
+        record.update(
+            {
+                "index": i,
+                "split": self.splits[b],
+                "scene": b,
+                "im": im,
+                "cam_K": self.backgrounds[b].intrinsics.K.ravel().tolist(),
+                "table": self.backgrounds[b].table.tolist(),
+            }
+        )
+        bop.atomic_write_json(self.out / ".records" / f"{i:07d}.json", record)
+        return i
+
+
+def generate(
+    out: str | Path,
+    backgrounds: list[Background],
+    config: DatasetConfig,
+    skipped: list[tuple[str, str]] = (),
+    workers: int = 1,
+) -> dict:
+    """Write (or finish writing) the dataset; returns its summary (also `out/dataset.json`)."""
+    out = Path(out)
+    if not backgrounds:
+        raise ValueError("no usable backgrounds: every photo was skipped (see the reasons listed)")
+    out.mkdir(parents=True, exist_ok=True)
+    bop.write_models(out / "models")
+    bop.atomic_write_json(out / "camera.json", bop.camera_json(backgrounds[0].intrinsics))
+    splits = split_of_backgrounds(len(backgrounds), config.split, config.seed)
+    todo = [i for i in range(config.n) if not (out / ".records" / f"{i:07d}.json").exists()]
+    work = _Worker(out, backgrounds, splits, config)
+    with tqdm(total=config.n, initial=config.n - len(todo), desc="dataset", unit="img") as bar:
+        if workers > 1 and todo:
+            from multiprocessing import get_context
+
+            with get_context("fork").Pool(workers) as pool:
+                for _ in pool.imap_unordered(work, todo, chunksize=2):
+                    bar.update()
+        else:
+            for i in todo:
+                work(i)
+                bar.update()
+    return assemble(out, backgrounds, splits, config, skipped)
+
+
+def assemble(out: Path, backgrounds, splits, config: DatasetConfig, skipped) -> dict:
+    """Scene files from the per-image records, deterministically ordered."""
+    records = [json.loads((out / ".records" / f"{i:07d}.json").read_text()) for i in range(config.n)]
+    scenes: dict[tuple[str, int], list[dict]] = {}
+    for r in records:
+        scenes.setdefault((r["split"], r["scene"]), []).append(r)
+    counts = {s: 0 for s in SPLITS}
+    for (split, scene), rs in sorted(scenes.items()):
+        folder = out / split / f"{scene:06d}"
+        rs.sort(key=lambda r: r["im"])
+        cams, gts, infos, sem = {}, {}, {}, {}
+        for r in rs:
+            table = np.array(r["table"])
+            cams[str(r["im"])] = {
+                "cam_K": r["cam_K"],
+                "depth_scale": 1.0,
+                "cam_R_w2c": table[:3, :3].ravel().tolist(),
+                "cam_t_w2c": (table[:3, 3] * 1000).tolist(),
+            }
+            gts[str(r["im"])] = r["gt"]
+            infos[str(r["im"])] = r["gt_info"]
+            sem[str(r["im"])] = {"slots": r["slots"]}
+        bop.atomic_write_json(folder / "scene_camera.json", cams)
+        bop.atomic_write_json(folder / "scene_gt.json", gts)
+        bop.atomic_write_json(folder / "scene_gt_info.json", infos)
+        bop.atomic_write_json(folder / "scene_semantic_gt.json", sem)
+        counts[split] += len(rs)
+    placement = {k: sum(r["placement"][k] for r in records) for k in ("attempts", "resamples", "failures")}
+    labels: dict[str, int] = {}
+    for r in records:
+        for g in r["gt"]:
+            name = next(n for n, i in bop.OBJ_IDS.items() if i == g["obj_id"])
+            labels[name] = labels.get(name, 0) + 1
+    summary = {
+        "images": config.n,
+        "images_per_split": counts,
+        "backgrounds": len(backgrounds),
+        "backgrounds_per_split": {s: splits.count(s) for s in SPLITS},
+        "labels": labels,
+        "placement": placement,
+        "skipped_photos": [{"file": f, "reason": why} for f, why in skipped],
+        "config": {**asdict(config), "split": list(config.split)},
+        "marker_reprojection_px": [round(b.marker_error_px, 3) for b in backgrounds],
+        "marker_pose_error_vs_truth": _marker_errors(backgrounds),
+    }
+    bop.atomic_write_json(out / "dataset.json", summary)
+    preview(out, records[: min(12, len(records))])
+    return summary
+
+
+def _marker_errors(backgrounds) -> dict | None:
+    """For captured backgrounds: how far the marker-derived table pose is from simulator truth."""
+    from domains import pose as P
+
+    pairs = [P.error(b.table, b.table_truth) for b in backgrounds if b.table_truth is not None]
+    if not pairs:
+        return None
+    mm = [d * 1000 for d, _ in pairs]
+    deg = [float(np.degrees(r)) for _, r in pairs]
+    return {
+        "mean_mm": float(np.mean(mm)),
+        "max_mm": float(np.max(mm)),
+        "mean_deg": float(np.mean(deg)),
+        "max_deg": float(np.max(deg)),
+    }
+
+
+def preview(out: Path, records: list[dict]) -> Path:
+    """A mosaic of the first images with each labelled object's 3D box drawn."""
+    from perception.camera import Intrinsics
+
+    tiles = []
+    for r in records:
+        img = cv2.imread(str(out / r["split"] / f"{r['scene']:06d}" / "rgb" / f"{r['im']:06d}.png"))
+        K = np.array(r["cam_K"]).reshape(3, 3)
+        k = Intrinsics(img.shape[1], img.shape[0], K[0, 0], K[1, 1], K[0, 2], K[1, 2])
+        for g in r["gt"]:
+            name = next(n for n, i in bop.OBJ_IDS.items() if i == g["obj_id"])
+            lo, hi = bop.model_mesh(name).bounds
+            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            R = np.array(g["cam_R_m2c"]).reshape(3, 3)
+            t = np.array(g["cam_t_m2c"]) / 1000
+            uv = k.project(corners @ R.T + t).astype(int)
+            colour = (0, 200, 255) if name == bop.UNKNOWN else (60, 220, 60)
+            for a in range(8):
+                for b in range(a + 1, 8):
+                    if bin(a ^ b).count("1") == 1:
+                        cv2.line(img, tuple(uv[a]), tuple(uv[b]), colour, 2, cv2.LINE_AA)
+            cv2.putText(img, name, tuple(uv[0]), cv2.FONT_HERSHEY_SIMPLEX, 0.6, colour, 2, cv2.LINE_AA)
+        tiles.append(cv2.resize(img, (640, 360)))
+    while len(tiles) % 3:
+        tiles.append(np.zeros_like(tiles[0]))
+    rows = [np.hstack(tiles[i : i + 3]) for i in range(0, len(tiles), 3)]
+    path = out / "preview.png"
+    bop.atomic_write_png(path, np.vstack(rows))
+    return path

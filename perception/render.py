@@ -1,0 +1,118 @@
+"""Rendering only the objects, in the camera's own frame, for compositing onto a background photo.
+
+The cost of pybullet's TinyRenderer follows what it draws, so a scene of a few small objects at
+1280 x 720 takes tens of milliseconds where the full cell takes hundreds. Objects are posed directly
+in the OpenCV camera frame (the world of this private client), lit from a random direction with
+random intensity and colour, and composited through the render's segmentation. Full masks (the
+object as if nothing covered it) are rasterised from the projected mesh.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import cv2
+import numpy as np
+import pybullet as pb
+
+from domains import pose as P
+from domains.buttons.catalogue import BOARDS, BUTTONS
+from domains.meshes import board_files, board_mesh, button_files, button_mesh
+from perception.camera import Intrinsics, gl_view
+
+
+@dataclass(frozen=True)
+class Light:
+    direction: tuple[float, float, float]
+    colour: tuple[float, float, float]
+    ambient: float
+    diffuse: float
+    specular: float
+
+
+def random_light(rng: np.random.Generator) -> Light:
+    # Toward the light, in the camera frame (y down, z along the view): above the table and on the
+    # camera's side of it, so the visible faces are lit.
+    d = np.array([rng.normal(), -abs(rng.normal()) - 0.5, -abs(rng.normal()) - 0.3])
+    return Light(
+        tuple(d / np.linalg.norm(d)),
+        tuple(rng.uniform(0.8, 1.0, 3)),
+        float(rng.uniform(0.4, 0.7)),
+        float(rng.uniform(0.4, 0.8)),
+        float(rng.uniform(0.05, 0.3)),
+    )
+
+
+@cache
+def _mesh(name: str):
+    return board_mesh(BOARDS[name]) if name in BOARDS else button_mesh(BUTTONS[name])
+
+
+def full_mask(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> np.ndarray:
+    """Pixels the object covers when nothing occludes it (boolean image)."""
+    mesh = _mesh(name)
+    v = mesh.vertices @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
+    mask = np.zeros((k.height, k.width), np.uint8)
+    if np.any(v[:, 2] <= 1e-3):
+        return mask.astype(bool)
+    uv = np.round(k.project(v) * 4).astype(np.int32)  # 2 bits of sub-pixel precision
+    for tri in uv[mesh.faces]:  # one by one: fillPoly on many overlapping polygons fills by parity
+        cv2.fillConvexPoly(mask, tri, 1, lineType=cv2.LINE_8, shift=2)
+    return mask.astype(bool)
+
+
+class ObjectRenderer:
+    """A private DIRECT pybullet client holding one visual body per catalogue object."""
+
+    def __init__(self, names: list[str]):
+        self.client = pb.connect(pb.DIRECT)
+        self.bodies: dict[str, int] = {}
+        for name in names:
+            if name in BOARDS:
+                vis = pb.createVisualShape(
+                    pb.GEOM_MESH,
+                    fileName=str(board_files(BOARDS[name])),
+                    rgbaColor=list(BOARDS[name].rgba),
+                    physicsClientId=self.client,
+                )
+                body = pb.createMultiBody(0, -1, vis, physicsClientId=self.client)
+            else:
+                obj, png = button_files(BUTTONS[name])
+                vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), physicsClientId=self.client)
+                body = pb.createMultiBody(0, -1, vis, physicsClientId=self.client)
+                tex = pb.loadTexture(str(png), physicsClientId=self.client)
+                pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.client)
+            self.bodies[name] = body
+        self._park()
+
+    def _park(self) -> None:
+        for body in self.bodies.values():  # far behind the camera: not drawn
+            pb.resetBasePositionAndOrientation(body, [0, 0, -100], [0, 0, 0, 1], physicsClientId=self.client)
+
+    def render(self, poses: dict[str, np.ndarray], k: Intrinsics, light: Light) -> tuple[np.ndarray, np.ndarray]:
+        """(rgb, segmentation) with `poses` given in the camera frame; segmentation holds body ids, -1 empty."""
+        self._park()
+        for name, pose in poses.items():
+            pos, quat = P.to_xyz_quat(pose)
+            pb.resetBasePositionAndOrientation(self.bodies[name], pos, quat, physicsClientId=self.client)
+        _, _, rgba, _, seg = pb.getCameraImage(
+            k.width,
+            k.height,
+            viewMatrix=gl_view(np.eye(4)),
+            projectionMatrix=k.gl_projection(near=0.02, far=3.0),
+            renderer=pb.ER_TINY_RENDERER,
+            lightDirection=list(light.direction),
+            lightColor=list(light.colour),
+            lightAmbientCoeff=light.ambient,
+            lightDiffuseCoeff=light.diffuse,
+            lightSpecularCoeff=light.specular,
+            shadow=0,
+            physicsClientId=self.client,
+        )
+        rgb = np.asarray(rgba, np.uint8).reshape(k.height, k.width, 4)[:, :, :3]
+        return rgb, np.asarray(seg, np.int32).reshape(k.height, k.width)
+
+    def close(self) -> None:
+        if pb.isConnected(self.client):
+            pb.disconnect(self.client)

@@ -1,0 +1,177 @@
+"""AR dataset generation: placement formulas, resting and overlap, marker poses, face visibility,
+BOP output checked against its own masks, skipped photos, resume."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from app.cell import Cell
+from app.cli import main
+from app.scene import SceneSpec
+from domains import pose as P
+from domains.buttons.catalogue import BUTTONS, RED_BUTTON
+from perception import bop
+from perception.backgrounds import CalibrationError, capture, load_backgrounds, load_calibration
+from perception.dataset import DatasetConfig, generate
+from perception.placement import PlacementConfig, PlacementLog, compose, footprint, lowest_point, place_objects
+from perception.visibility import face_angle, face_visible
+
+
+@pytest.fixture(scope="module")
+def empty_cell():
+    cell = Cell(SceneSpec(seed=0, placements=()))
+    yield cell
+    cell.close()
+
+
+@pytest.fixture(scope="module")
+def backgrounds(empty_cell):
+    usable, skipped = capture(empty_cell, 5, "near", seed=2)
+    assert not skipped
+    return usable
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory, backgrounds):
+    out = tmp_path_factory.mktemp("ds")
+    summary = generate(out, backgrounds, DatasetConfig(n=10, seed=4))
+    return out, summary
+
+
+def test_placement_formula_by_hand():
+    surface = P.make((0.1, 0.2, 0.5), P.rot_x(np.pi / 2))  # a wall-like surface, to exercise R_s
+    correction = P.make((0.0, 0.0, 0.016), P.rot_x(0.3))
+    T = compose(surface, 0.03, -0.02, np.pi / 2, correction)
+    # t = t_s + R_s t_r + R_s R_r t_c, worked by hand: R_s t_r = (0.03, 0, -0.02); R_s R_r t_c = (0, -0.016, 0)
+    assert np.allclose(T[:3, 3], [0.13, 0.184, 0.48])
+    assert np.allclose(T[:3, :3], P.rot_x(np.pi / 2) @ P.rot_z(np.pi / 2) @ P.rot_x(0.3))
+
+
+def test_placed_objects_rest_on_the_surface_and_do_not_overlap():
+    for seed in range(20):
+        placed = place_objects(
+            ["board2", "board3", *BUTTONS], np.random.default_rng(seed), PlacementConfig(), PlacementLog()
+        )
+        free = [p for p in placed if p.slot is None]
+        for p in free:
+            assert abs(lowest_point(p.name, p.on_surface)) < 5e-4, (seed, p.name, p.resting)
+        for i, a in enumerate(free):
+            for b in free[i + 1 :]:
+                assert not footprint(a.name, a.on_surface).intersects(footprint(b.name, b.on_surface))
+        for p in placed:
+            if p.slot is not None:
+                board = next(q for q in placed if q.name == p.slot.split("_slot")[0])
+                slot = (
+                    __import__("domains.buttons.catalogue", fromlist=["BOARDS"])
+                    .BOARDS[board.name]
+                    .slot_poses(board.on_surface)[p.slot]
+                )
+                assert np.allclose(p.on_surface, BUTTONS[p.name].seated_pose(slot))
+
+
+def test_marker_pose_is_recovered_from_captured_photos(backgrounds):
+    for b in backgrounds:
+        dp, dr = P.error(b.table, b.table_truth)
+        assert dp < 0.002 and dr < np.radians(1.0), (b.source, dp, np.degrees(dr))
+
+
+def test_face_visibility_on_constructed_poses():
+    b = RED_BUTTON.face_centre
+    above = P.make((0, 0, 0.3), P.rot_x(np.pi))  # camera looking down the button's axis at its face
+    assert face_angle(above, b) == pytest.approx(np.pi) and face_visible(above, b)
+    from_below = P.make((0, 0, 0.3))  # looking at its bottom
+    assert not face_visible(from_below, b)
+    side_on = P.make((0, 0, 0.3), P.rot_x(np.pi / 2))  # axis across the view: face seen edge-on
+    assert face_angle(side_on, b) < np.pi / 2 + np.radians(5) and not face_visible(side_on, b)
+
+
+def test_bop_files_parse_agree_and_masks_hold_the_projected_model(dataset):
+    out, summary = dataset
+    assert sum(summary["images_per_split"].values()) == 10
+    info = json.loads((out / "models" / "models_info.json").read_text())
+    assert set(info) == {str(i) for i in bop.OBJ_IDS.values()} and all(v["diameter"] > 0 for v in info.values())
+    assert "symmetries_continuous" in info["3"] and "symmetries_discrete" in info["1"] and len(info["4"]) == 7
+    images = 0
+    for split in ("train", "val", "test"):
+        for scene in sorted((out / split).glob("*")):
+            cams, gts, infos = bop.read_scene(scene)
+            sem = json.loads((scene / "scene_semantic_gt.json").read_text())
+            assert set(cams) == set(gts) == set(infos) == set(sem)
+            for im, gt in gts.items():
+                images += 1
+                K = np.array(cams[im]["cam_K"]).reshape(3, 3)
+                assert len(list((scene / "mask").glob(f"{int(im):06d}_*.png"))) == len(gt) == len(infos[im])
+                for g, (entry, gi) in enumerate(zip(gt, infos[im], strict=True)):
+                    mask = cv2.imread(str(scene / "mask" / f"{int(im):06d}_{g:06d}.png"), cv2.IMREAD_GRAYSCALE) > 0
+                    name = next(n for n, i in bop.OBJ_IDS.items() if i == entry["obj_id"])
+                    pts = bop.model_mesh(name).sample(300, seed=0) if hasattr(bop.model_mesh(name), "sample") else None
+                    R = np.array(entry["cam_R_m2c"]).reshape(3, 3)
+                    t = np.array(entry["cam_t_m2c"]) / 1000
+                    uv, _ = cv2.projectPoints(np.asarray(pts) @ R.T + t, np.zeros(3), np.zeros(3), K, np.zeros(5))
+                    uv = np.round(uv.reshape(-1, 2)).astype(int)
+                    inside = (uv[:, 0] >= 0) & (uv[:, 0] < mask.shape[1]) & (uv[:, 1] >= 0) & (uv[:, 1] < mask.shape[0])
+                    hits = mask[uv[inside, 1], uv[inside, 0]]
+                    assert hits.mean() > 0.95, (scene, im, name)
+                    assert gi["px_count_all"] == int(mask.sum()) and 0 <= gi["visib_fract"] <= 1
+    assert images == 10
+    assert (out / "preview.png").exists() and (out / "dataset.json").exists()
+
+
+def test_a_killed_run_resumes_to_the_same_dataset(tmp_path, backgrounds, dataset):
+    out, _ = dataset
+    again = tmp_path / "again"
+    generate(again, backgrounds, DatasetConfig(n=10, seed=4))
+    for rec in sorted((again / ".records").glob("*.json"))[::3]:  # lose a third of the work
+        rec.unlink()
+    generate(again, backgrounds, DatasetConfig(n=10, seed=4))
+    for split in ("train", "val", "test"):
+        for scene in (out / split).glob("*"):
+            other = again / split / scene.name
+            assert (scene / "scene_gt.json").read_text() == (other / "scene_gt.json").read_text()
+            for png in (scene / "rgb").glob("*.png"):
+                assert np.array_equal(cv2.imread(str(png)), cv2.imread(str(other / "rgb" / png.name)))
+
+
+def test_photos_without_marker_and_corrupt_files_are_skipped_and_listed(tmp_path, empty_cell):
+    k = empty_cell.scene.camera.intrinsics
+    good = empty_cell.render(
+        camera_pose=__import__("perception.camera", fromlist=["look_at"]).look_at(
+            empty_cell.marker_pose()[:3, 3] + [0.15, 0.1, 0.25], empty_cell.marker_pose()[:3, 3]
+        )
+    ).rgb
+    away = empty_cell.render(
+        camera_pose=__import__("perception.camera", fromlist=["look_at"]).look_at([0.9, 0.4, 0.3], [1.6, 0.9, 0.3])
+    ).rgb
+    cv2.imwrite(str(tmp_path / "a_good.png"), cv2.cvtColor(good, cv2.COLOR_RGB2BGR))
+    cv2.imwrite(str(tmp_path / "b_no_marker.png"), cv2.cvtColor(away, cv2.COLOR_RGB2BGR))
+    (tmp_path / "c_corrupt.png").write_bytes(b"\x89PNG not really")
+    usable, skipped = load_backgrounds(tmp_path, k, 0, 0.06)
+    assert [u.source.split("/")[-1] for u in usable] == ["a_good.png"]
+    reasons = {f.split("/")[-1]: why for f, why in skipped}
+    assert reasons["b_no_marker.png"].startswith("no marker 0 found")
+    assert reasons["c_corrupt.png"] == "not a readable image"
+
+
+def test_calibration_files_and_a_missing_one(tmp_path, capsys):
+    fs = cv2.FileStorage(str(tmp_path / "cal.yaml"), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 1280)
+    fs.write("image_height", 720)
+    fs.write("camera_matrix", np.array([[600.0, 0, 640], [0, 601.0, 360], [0, 0, 1]]))
+    fs.write("distortion_coefficients", np.array([0.1, -0.05, 0, 0, 0.01]))
+    fs.release()
+    k = load_calibration(tmp_path / "cal.yaml")
+    assert (k.width, k.height, k.fx, k.fy, k.cx, k.cy) == (1280, 720, 600.0, 601.0, 640.0, 360.0)
+    assert k.distortion[0] == pytest.approx(0.1)
+    (tmp_path / "cal.json").write_text(
+        json.dumps({"K": [[500, 0, 320], [0, 500, 240], [0, 0, 1]], "D": [0, 0, 0, 0, 0], "width": 640, "height": 480})
+    )
+    assert load_calibration(tmp_path / "cal.json").fx == 500
+    with pytest.raises(CalibrationError, match="no such calibration file") as info:
+        load_calibration(tmp_path / "missing.yaml")
+    assert "\n" not in str(info.value)
+    assert main(["dataset", "generate", "--backgrounds", str(tmp_path), "--n", "1", "--out", str(tmp_path / "o")]) == 2
+    assert "needs --calibration" in capsys.readouterr().err

@@ -36,3 +36,31 @@ def test_bad_scene_is_one_line_and_exit_2(tmp_path, capsys):
 def test_python_dash_m_app_is_the_same_program():
     r = subprocess.run([sys.executable, "-m", "app", "--help"], capture_output=True, text=True, check=True)
     assert "cell" in r.stdout
+
+
+def test_teach_command_writes_a_domain(tmp_path, capsys):
+    code = main(
+        [
+            "teach",
+            "--demo",
+            "demos/pick_insert_small.yaml",
+            "--fresh",
+            "--domain-dir",
+            str(tmp_path),
+            "--record-dir",
+            str(tmp_path / "rec"),
+        ]
+    )
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "pick_small(?smallbutton - SmallButton, ?gripper - Gripper)" in out
+    assert "(:action insert_small" in (tmp_path / "domain.pddl").read_text()
+    assert (tmp_path / "rec" / "pick_insert_small.recording.yaml").exists()
+
+
+def test_dataset_generate_command(tmp_path, capsys):
+    out = tmp_path / "ds"
+    assert main(["dataset", "generate", "--capture", "3", "--n", "3", "--out", str(out), "--seed", "2"]) == 0
+    assert "backgrounds: 3 usable" in capsys.readouterr().out
+    assert (out / "camera.json").exists() and (out / "preview.png").exists()
+    assert len(list(out.glob("*/*/rgb/*.png"))) == 3

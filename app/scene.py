@@ -8,7 +8,7 @@ never flips inside a cell scene.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -262,18 +262,18 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
     return SceneSpec(seed, tuple(placements), marker, camera, table_size, table_centre)
 
 
-def load_scene(path: str | Path) -> SceneSpec:
+def read_yaml(path: str | Path, what: str, error: type[ValueError]) -> Any:
+    """A YAML file's content; a missing or malformed file raises `error` in one line with the place."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except FileNotFoundError:
-        raise SceneError(f"{path}: no such scene file") from None
+        raise error(f"{path}: no such {what} file") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise SceneError(f"{path}: not valid YAML{at}: {getattr(exc, 'problem', exc)}") from None
-    return parse_scene(data, str(path))
+        raise error(f"{path}: not valid YAML{at}: {getattr(exc, 'problem', exc)}") from None
 
 
-def with_camera(scene: SceneSpec, **changes: Any) -> SceneSpec:
-    return replace(scene, camera=replace(scene.camera, **changes))
+def load_scene(path: str | Path) -> SceneSpec:
+    return parse_scene(read_yaml(path, "scene", SceneError), str(path))

@@ -19,7 +19,7 @@ import yaml
 
 from app.cell import Cell
 from app.executor import CellExecutor
-from app.scene import SceneError, SceneSpec, parse_scene, random_scene
+from app.scene import SceneError, SceneSpec, parse_scene, random_scene, read_yaml
 from domains import library
 from domains import pose as P
 from domains.atoms import Atom, format_state, parse_atom
@@ -108,14 +108,7 @@ def parse_demo(data: Any, source: str) -> Demo:
 
 
 def load_demo(path: str | Path) -> Demo:
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise DemoError(f"{path}: no such demo file") from None
-    except yaml.YAMLError as exc:
-        raise DemoError(f"{path}: not valid YAML: {getattr(exc, 'problem', exc)}") from None
-    return parse_demo(data, str(path))
+    return parse_demo(read_yaml(path, "demo", DemoError), str(path))
 
 
 @dataclass(frozen=True)

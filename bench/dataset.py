@@ -37,12 +37,21 @@ def main() -> None:
     finally:
         shutil.rmtree(out, ignore_errors=True)
     result = {
-        "benchmark": "dataset", "N_images": args.scenes, "seconds": seconds,
-        "images_per_s": args.scenes / seconds, "workers": args.workers, "goal_images_per_s": 20,
+        "benchmark": "dataset",
+        "N_images": args.scenes,
+        "seconds": seconds,
+        "images_per_s": args.scenes / seconds,
+        "workers": args.workers,
+        "goal_images_per_s": 20,
         "resolution": [backgrounds[0].intrinsics.width, backgrounds[0].intrinsics.height],
-        "labels": summary["labels"], "placement": summary["placement"],
-        "config": {"objects": "buttons", "backgrounds": "10 captured in the cell, near", "png": True,
-                   "resume": "n/a (timed from empty)"},
+        "labels": summary["labels"],
+        "placement": summary["placement"],
+        "config": {
+            "objects": "buttons",
+            "backgrounds": "10 captured in the cell, near",
+            "png": True,
+            "resume": "n/a (timed from empty)",
+        },
         "machine": machine(),
     }
     write_json(args.out / "dataset.json", result)

@@ -108,6 +108,11 @@ class Motion:
         hit = check(direct, False) if check else None
         if hit is None:
             return self.run(direct, target, name)
+        route = self._detour(target, name, hit, check)
+        return self.run(_hold(route[-1]), target, name)
+
+    def _detour(self, target: np.ndarray, name: str, hit, check: Check) -> list[JointTrajectory]:
+        """Fly over the transit height instead of a colliding direct path; refuse if that collides too."""
         route = self.plan_transit(target, name)
         for part, linear in zip(route, (True, False, True), strict=True):
             again = check(part, linear)
@@ -116,7 +121,7 @@ class Motion:
         self.routed += 1
         for part in route:
             self.arm.execute(part)
-        return self.run(_hold(route[-1]), target, name)
+        return route
 
     def move_linear(
         self,
@@ -160,15 +165,7 @@ class Motion:
         traj = self._p2p(self.arm.q(), q_goal)
         hit = check(traj, False) if check else None
         if hit is not None:
-            target = self.kin.fk(q_goal)
-            route = self.plan_transit(target, name)
-            for part, linear in zip(route, (True, False, True), strict=True):
-                again = check(part, linear)
-                if again is not None:
-                    raise CollisionError(f"{name} refused: {hit}; over the transit height: {again}")
-            self.routed += 1
-            for part in route:
-                self.arm.execute(part)
+            self._detour(self.kin.fk(q_goal), name, hit, check)
             traj = self._p2p(self.arm.q(), q_goal)
         return self.run(traj, self.kin.fk(q_goal), name)
 

@@ -89,7 +89,8 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     drawn = seg >= 0
     image[drawn] = rgb[drawn]
     if config.noise_sigma > 0:
-        image = np.clip(image + rng.normal(0, config.noise_sigma, image.shape), 0, 255).astype(np.uint8)
+        noise = rng.standard_normal(image.shape, dtype=np.float32) * config.noise_sigma
+        image = np.clip(image + noise, 0, 255).astype(np.uint8)
     objects = []
     for name, cam in poses.items():
         full = full_mask(name, cam, k)

@@ -180,7 +180,13 @@ def cmd_dataset(args) -> int:
 
     if args.objects not in OBJECT_SETS:
         raise CalibrationError(f"unknown object set {args.objects!r}; available: {', '.join(OBJECT_SETS)}")
-    if args.backgrounds:
+    if args.mode == "dr":
+        from perception.camera import AZURE_KINECT_1280x720
+        from perception.dataset import random_backgrounds
+
+        backgrounds, skipped = random_backgrounds(AZURE_KINECT_1280x720, args.capture or 20, args.seed), []
+        source = f"domain-randomised: {len(backgrounds)} random-shape backgrounds, objects free in 6D"
+    elif args.backgrounds:
         if not args.calibration:
             raise CalibrationError("--backgrounds needs --calibration FILE (OpenCV YAML or JSON with K and distortion)")
         backgrounds, skipped = load_backgrounds(
@@ -196,7 +202,7 @@ def cmd_dataset(args) -> int:
     for f, why in skipped:
         print(f"skipped {f}: {why}")
     print(f"backgrounds: {len(backgrounds)} usable, {len(skipped)} skipped ({source})")
-    config = DatasetConfig(objects=args.objects, n=args.n, seed=args.seed, source=source)
+    config = DatasetConfig(objects=args.objects, n=args.n, seed=args.seed, source=source, mode=args.mode)
     summary = generate(args.out, backgrounds, config, skipped, workers=args.workers)
     print(f"dataset: {args.out}: {summary['images_per_split']} images, labels {summary['labels']}")
     print(f"placement: {summary['placement']}; preview: {Path(args.out) / 'preview.png'}")
@@ -260,7 +266,17 @@ def build_parser() -> argparse.ArgumentParser:
     dsub = p.add_subparsers(dest="dataset_command", required=True)
     g = dsub.add_parser("generate", help="photos of the table + placed, rendered objects -> BOP dataset")
     g.add_argument("--objects", default="buttons", help="object set (default buttons)")
-    g.add_argument("--capture", type=int, help="take N background photos in the cell around the marker")
+    g.add_argument(
+        "--mode",
+        default="ar",
+        choices=["ar", "dr"],
+        help="ar: objects on the photographed table (default); dr: fully rendered, free in 6D",
+    )
+    g.add_argument(
+        "--capture",
+        type=int,
+        help="take N background photos in the cell around the marker (with --mode dr: N random-shape backgrounds)",
+    )
     g.add_argument("--distance", default="near", help="capture distance: near (~28 cm), far (~49 cm) or mixed")
     g.add_argument("--backgrounds", help="folder of real photos of the table with the marker")
     g.add_argument("--calibration", help="calibration of those photos (OpenCV YAML or JSON: K, distortion)")

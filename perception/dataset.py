@@ -38,6 +38,7 @@ class DatasetConfig:
     placement: PlacementConfig = field(default_factory=PlacementConfig)
     noise_sigma: float = 2.0  # grey levels of sensor noise on the composite
     source: str = ""  # how the backgrounds were obtained, for the record
+    mode: str = "ar"  # "ar": placed on the photographed table; "dr": free in 6D over random shapes
 
 
 def split_of_backgrounds(n_backgrounds: int, fractions, seed: int) -> list[str]:
@@ -69,7 +70,7 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     rng = np.random.default_rng([config.seed, i])
     names = OBJECT_SETS[config.objects]
     log = PlacementLog()
-    placed = place_objects(names, rng, config.placement, log)
+    placed = place_objects(names, rng, config.placement, log) if config.mode == "ar" else free_6d(names, rng)
     k = background.intrinsics
     poses, labels = {}, {}
     for p in placed:
@@ -106,6 +107,56 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
         if p.slot is not None and p.slot in slots and p.name in poses:
             slots[p.slot] = p.name
     return {"image": image, "objects": objects, "slots": slots, "placement": asdict(log)}
+
+
+def free_6d(names: list[str], rng: np.random.Generator) -> list:
+    """Domain-randomised placement: every object at a random orientation, 0.25-0.6 m in front of the
+    camera, anywhere in a cone that keeps it in view; poses are in the camera frame (the background's
+    `table` is the identity), overlaps allowed as in a pile."""
+    from scipy.spatial.transform import Rotation
+
+    from perception.placement import Placed
+
+    out = []
+    for name in names:
+        z = rng.uniform(0.25, 0.6)
+        xy = rng.uniform(-0.35, 0.35, 2) * z
+        R = Rotation.random(random_state=int(rng.integers(2**31))).as_matrix()
+        pose = np.eye(4)
+        pose[:3, :3], pose[:3, 3] = R, [xy[0], xy[1] * 0.6, z]
+        out.append(Placed(name, name, pose, "free"))
+    return out
+
+
+def random_background(k, rng: np.random.Generator, shapes: int = 60) -> np.ndarray:
+    """A fully synthetic background: random textured rectangles, discs and lines on a random base."""
+    img = np.empty((k.height, k.width, 3), np.uint8)
+    img[:] = rng.integers(0, 256, 3)
+    for _ in range(shapes):
+        colour = tuple(int(c) for c in rng.integers(0, 256, 3))
+        x, y = int(rng.integers(0, k.width)), int(rng.integers(0, k.height))
+        size = int(rng.integers(10, k.width // 4))
+        kind = rng.integers(3)
+        if kind == 0:
+            cv2.rectangle(img, (x, y), (x + size, y + int(rng.integers(10, k.height // 3))), colour, -1)
+        elif kind == 1:
+            cv2.circle(img, (x, y), size // 2, colour, -1)
+        else:
+            cv2.line(
+                img,
+                (x, y),
+                (int(rng.integers(0, k.width)), int(rng.integers(0, k.height))),
+                colour,
+                int(rng.integers(1, 12)),
+            )
+    texture = rng.standard_normal((k.height // 8, k.width // 8, 3)).astype(np.float32) * 25
+    return np.clip(img + cv2.resize(texture, (k.width, k.height)), 0, 255).astype(np.uint8)
+
+
+def random_backgrounds(k, n: int, seed: int) -> list[Background]:
+    """Backgrounds for the domain-randomised mode (no table: poses are camera-frame)."""
+    rng = np.random.default_rng([seed, 11])
+    return [Background(random_background(k, rng), k, np.eye(4), f"random shapes {i}", 0.0) for i in range(n)]
 
 
 def _write_image(out: Path, split: str, scene: int, im: int, result: dict) -> dict:

@@ -175,3 +175,22 @@ def test_calibration_files_and_a_missing_one(tmp_path, capsys):
     assert "\n" not in str(info.value)
     assert main(["dataset", "generate", "--backgrounds", str(tmp_path), "--n", "1", "--out", str(tmp_path / "o")]) == 2
     assert "needs --calibration" in capsys.readouterr().err
+
+
+def test_domain_randomised_mode_renders_free_objects_over_random_shapes(tmp_path):
+    from perception.camera import AZURE_KINECT_1280x720
+    from perception.dataset import random_backgrounds
+
+    k = AZURE_KINECT_1280x720.scaled(0.5)
+    backgrounds = random_backgrounds(k, 3, seed=1)
+    assert backgrounds[0].image.std() > 30  # shapes and texture, not a flat colour
+    summary = generate(tmp_path, backgrounds, DatasetConfig(n=3, seed=1, mode="dr"))
+    assert summary["placement"]["attempts"] == 0  # no table: nothing is placed on a surface
+    gts = [
+        g
+        for split in ("train", "val", "test")
+        for s in (tmp_path / split).glob("*")
+        for g in bop.read_scene(s)[1].values()
+    ]
+    tilts = [np.degrees(np.arccos(abs(np.array(e["cam_R_m2c"]).reshape(3, 3)[1, 2]))) for g in gts for e in g]
+    assert len(tilts) >= 6 and np.std(tilts) > 10  # orientations free in 6D, not resting poses

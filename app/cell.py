@@ -17,7 +17,7 @@ import pybullet as pb
 
 from app.scene import SceneSpec
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS, CATALOGUE
+from domains.buttons.catalogue import BOARDS, BUTTONS
 from domains.meshes import board_files, button_files, marker_files
 from perception.camera import gl_view, look_at
 from skills.arm import Arm
@@ -244,6 +244,3 @@ class Cell:
     def held_object(self) -> str | None:
         return self.name_of(self.gripper.held)
 
-
-def catalogue_names() -> list[str]:
-    return list(CATALOGUE)

@@ -184,7 +184,7 @@ def learn(recorded: list[RecordedAction]) -> list[LearnedAction]:
 
 
 def recording_dict(demo: Demo, recorded: list[RecordedAction]) -> dict:
-    from domains.library import _pose_dict
+    from domains.library import pose_dict
 
     out = []
     for r in recorded:
@@ -192,7 +192,7 @@ def recording_dict(demo: Demo, recorded: list[RecordedAction]) -> dict:
         for ref, st in r.steps:
             if isinstance(st, Move):
                 steps.append(
-                    {"move": {"ref": ref, "mode": st.mode, "world_yaw": st.world_yaw, **_pose_dict(st.relative)}}
+                    {"move": {"ref": ref, "mode": st.mode, "world_yaw": st.world_yaw, **pose_dict(st.relative)}}
                 )
             else:
                 steps.append(st.command)
@@ -209,7 +209,7 @@ def recording_dict(demo: Demo, recorded: list[RecordedAction]) -> dict:
 
 
 def recording_from_dict(data: dict, source: str) -> list[RecordedAction]:
-    from domains.library import _pose_from
+    from domains.library import pose_from
 
     if not isinstance(data, dict) or data.get("version") != RECORDING_VERSION:
         raise DemoError(f"{source}: not a recording of version {RECORDING_VERSION}")
@@ -221,7 +221,7 @@ def recording_from_dict(data: dict, source: str) -> list[RecordedAction]:
                 steps.append((WORLD, GripperCommand(st)))
             else:
                 m = st["move"]
-                steps.append((m["ref"], Move(m["ref"], _pose_from(m), m["mode"], float(m["world_yaw"]))))
+                steps.append((m["ref"], Move(m["ref"], pose_from(m), m["mode"], float(m["world_yaw"]))))
         out.append(
             RecordedAction(
                 a["name"],

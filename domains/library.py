@@ -29,14 +29,14 @@ def _atom_text(a: Atom) -> str:
     return f"{a.predicate}({', '.join(a.args)})"
 
 
-def _pose_dict(t: np.ndarray) -> dict:
+def pose_dict(t: np.ndarray) -> dict:
     return {
         "xyz": [round(float(v), 7) for v in t[:3, 3]],
         "quat_xyzw": [round(float(v), 8) for v in Rotation.from_matrix(t[:3, :3]).as_quat()],
     }
 
 
-def _pose_from(d: dict) -> np.ndarray:
+def pose_from(d: dict) -> np.ndarray:
     t = np.eye(4)
     t[:3, :3] = Rotation.from_quat(d["quat_xyzw"]).as_matrix()
     t[:3, 3] = d["xyz"]
@@ -56,7 +56,7 @@ def to_dict(actions: list[LearnedAction]) -> dict:
                             "ref": st.ref,
                             "mode": st.mode,
                             "world_yaw": round(st.world_yaw, 7),
-                            **_pose_dict(st.relative),
+                            **pose_dict(st.relative),
                         }
                     }
                 )
@@ -99,7 +99,7 @@ def from_dict(data: dict, source: str = "skills") -> list[LearnedAction]:
                     steps.append(GripperCommand(st))
                 else:
                     m = st["move"]
-                    steps.append(Move(m["ref"], _pose_from(m), m.get("mode", "joint"), float(m.get("world_yaw", 0.0))))
+                    steps.append(Move(m["ref"], pose_from(m), m.get("mode", "joint"), float(m.get("world_yaw", 0.0))))
         except (KeyError, TypeError, ValueError) as exc:
             raise LibraryError(f"{source}: action #{i + 1}: malformed ({exc})") from None
         actions.append(LearnedAction(schema, tuple(steps), int(a.get("demos", 1))))

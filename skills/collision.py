@@ -22,7 +22,6 @@ from skills.trajectory import JointTrajectory
 MARGIN = 0.005  # m
 SAMPLE_PERIOD = 0.010  # s
 FIXED_CONTACT_LINKS = ("base_link", "link_1")  # stand on the table by construction
-FINGER_LINKS = ("finger_left", "finger_right")
 
 
 @dataclass(frozen=True)
@@ -103,9 +102,6 @@ class CollisionChecker:
 
     def _name(self, body: int) -> str:
         return next((n for n, b in self.bodies.items() if b == body), str(body))
-
-    def finger_links(self) -> tuple[int, ...]:
-        return tuple(self.arm.links[n] for n in FINGER_LINKS)
 
 
 def _base_pose(client: int, body: int) -> np.ndarray:

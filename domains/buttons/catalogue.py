@@ -65,17 +65,3 @@ def slot_board(slot: str) -> BoardSpec:
 
 def all_slots() -> list[str]:
     return [s for b in BOARDS.values() for s in b.slot_names]
-
-
-def object_type(name: str) -> str:
-    """Most specific planning type of a constant of this domain."""
-    if name == GRIPPER:
-        return "Gripper"
-    if name in BUTTONS:
-        return BUTTONS[name].pddl_type
-    if name in BOARDS:
-        return "Board"
-    if name in all_slots():
-        return "Slot"
-    known = [GRIPPER, *CATALOGUE, *all_slots()]
-    raise KeyError(f"unknown object {name!r}; known objects: {', '.join(known)}")

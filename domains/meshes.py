@@ -86,14 +86,22 @@ def board_mesh(spec: BoardSpec) -> trimesh.Trimesh:
 
 
 def button_mesh(spec: ButtonSpec) -> trimesh.Trimesh:
-    """Solid of revolution of the coaxial cylinder stack, closed at both ends."""
+    """Solid of revolution of the coaxial cylinder stack, closed at both ends (a prism head, such as a
+    screw's hex head, is a separate closed piece laid on the body: the two need not be fused)."""
+    parts = spec.parts[:-1] if spec.head_sections else spec.parts
     z0 = -spec.height / 2
     profile = [(0.0, z0)]
-    for part in spec.parts:
+    for part in parts:
         a, b = part.z - part.length / 2, part.z + part.length / 2
         profile += [(part.radius, a), (part.radius, b)]
-    profile.append((0.0, spec.height / 2))
-    return _revolve(profile)
+    profile.append((0.0, parts[-1].z + parts[-1].length / 2))
+    body = _revolve(profile)
+    if not spec.head_sections:
+        return body
+    head = spec.head  # its radius is the prism's circumradius
+    prism = trimesh.creation.cylinder(radius=head.radius, height=head.length, sections=spec.head_sections)
+    prism.apply_translation([0, 0, head.z])
+    return trimesh.util.concatenate([body, prism])
 
 
 def _button_texture(spec: ButtonSpec) -> np.ndarray:
@@ -111,9 +119,9 @@ def _button_texture(spec: ButtonSpec) -> np.ndarray:
             * n
         )
         cv2.fillPoly(img, [pts.astype(np.int32)], (240, 240, 240), cv2.LINE_AA)
-    else:  # safety: a red mushroom head
+    elif spec.face == "safety":  # a red mushroom head
         cv2.circle(img, centre, radius, (20, 20, 210), -1, cv2.LINE_AA)
-    return img
+    return img  # "plain": the body colour all over (screws)
 
 
 def _face_uvs(spec: ButtonSpec, mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

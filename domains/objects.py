@@ -45,8 +45,10 @@ class ButtonSpec:
     parts: tuple[Cylinder, ...]
     mass: float
     body_rgba: tuple[float, float, float, float]
-    face: str  # design printed on the face: "red", "arrow" or "safety"
+    face: str  # design printed on the face: "red", "arrow", "safety", or "plain" (one colour)
     grasp_height: float  # tcp height above the button's bottom for a top-down grasp of the head
+    rests: tuple[tuple[str, float], ...] = (("upright", 0.7), ("side", 0.3))  # resting options, probability
+    head_sections: int = 0  # > 0: the head is a prism with this many sides (6: a hex head), else round
 
     @property
     def height(self) -> float:
@@ -86,15 +88,18 @@ class ButtonSpec:
         In the (axial, radial) plane the support line runs from the stem's bottom rim to whichever rim
         point makes the steepest tilt; the centre's height is its distance from that line.
         """
-        upright = P.make((0, 0, self.height / 2))
+        poses = {
+            "upright": P.make((0, 0, self.height / 2)),
+            "on_head": P.make((0, 0, self.height / 2), np.diag([1.0, -1.0, -1.0])),  # flat head down
+        }
         a0, r0 = -self.height / 2, self.stem.radius
         rims = [(c.z + s * c.length / 2, c.radius) for c in self.parts for s in (-1, 1)]
         tilt, (a1, r1) = max((float(np.arctan2(r - r0, a - a0)), (a, r)) for a, r in rims if a > a0 + 1e-9)
         d = np.array([a1 - a0, r1 - r0]) / np.hypot(a1 - a0, r1 - r0)
         height = abs(d[0] * r0 - d[1] * a0)  # distance from the centre to the support line
         c, s = np.cos(np.pi / 2 - tilt), np.sin(np.pi / 2 - tilt)  # the wide (head) end rides higher
-        side = P.make((0, 0, height), np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]))
-        return (RestingPose("upright", upright, 0.7), RestingPose("side", side, 0.3))
+        poses["side"] = P.make((0, 0, height), np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]))
+        return tuple(RestingPose(name, poses[name], p) for name, p in self.rests)
 
 
 @dataclass(frozen=True)

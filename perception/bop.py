@@ -14,12 +14,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from domains.buttons.catalogue import BOARDS, BUTTONS
-from domains.meshes import board_mesh, button_mesh
+from domains import catalogues
+from domains.buttons.catalogue import BOARDS
 from perception.camera import Intrinsics
 
 UNKNOWN = "unknown_button"
-OBJ_IDS = {"board2": 1, "board3": 2, "red_button": 3, "arrow_button": 4, "safety_button": 5, UNKNOWN: 6}
+# ids are unique across object sets so a dataset's labels never depend on which set made it
+OBJ_IDS = {"board2": 1, "board3": 2, "red_button": 3, "arrow_button": 4, "safety_button": 5, UNKNOWN: 6,
+           "m6x30_hex": 11, "m8x16_round": 12, "m8x25_socket": 13, "m8x50_socket": 14}
 # the body each class's model is made from (unknown_button: the red/arrow body they share)
 MODEL_OF = {**{n: n for n in OBJ_IDS if n != UNKNOWN}, UNKNOWN: "red_button"}
 
@@ -43,8 +45,7 @@ def atomic_write_png(path: Path, image: np.ndarray) -> None:
 
 
 def model_mesh(name: str):
-    body = MODEL_OF[name]
-    return board_mesh(BOARDS[body]) if body in BOARDS else button_mesh(BUTTONS[body])
+    return catalogues.mesh(MODEL_OF[name])
 
 
 def symmetries(name: str) -> dict:
@@ -55,12 +56,21 @@ def symmetries(name: str) -> dict:
         return {"symmetries_discrete": [r.ravel().tolist()]}
     if name == "arrow_button":
         return {}
+    if getattr(catalogues.spec(MODEL_OF[name]), "head_sections", 0):
+        n = catalogues.spec(name).head_sections  # a hex head turns into itself every 60 degrees
+        turns = []
+        for i in range(1, n):
+            c, s_ = np.cos(2 * np.pi * i / n), np.sin(2 * np.pi * i / n)
+            turns.append([c, -s_, 0, 0, s_, c, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1])
+        return {"symmetries_discrete": turns}
     return {"symmetries_continuous": [{"axis": [0, 0, 1], "offset": [0, 0, 0]}]}
 
 
-def write_models(folder: Path) -> dict:
+def write_models(folder: Path, names: list[str] | None = None) -> dict:
     info = {}
     for name, oid in OBJ_IDS.items():
+        if names is not None and name not in names:
+            continue
         mesh = model_mesh(name).copy()
         mesh.apply_scale(1000.0)
         ply = mesh.export(file_type="ply", encoding="ascii")

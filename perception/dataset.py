@@ -24,7 +24,12 @@ from perception.placement import PlacementConfig, PlacementLog, place_objects
 from perception.render import ObjectRenderer, full_mask, random_light
 from perception.visibility import face_visible
 
-OBJECT_SETS = {"buttons": ["board2", "board3", "red_button", "arrow_button", "safety_button"]}
+OBJECT_SETS = {
+    "buttons": ["board2", "board3", "red_button", "arrow_button", "safety_button"],
+    "screws": ["m6x30_hex", "m8x16_round", "m8x25_socket", "m8x50_socket"],
+}
+DECOYS = {"buttons": (), "screws": ("m4x40_countersunk",)}  # rendered, never labelled
+LABELS = {"buttons": [*OBJECT_SETS["buttons"], "unknown_button"], "screws": OBJECT_SETS["screws"]}
 LOOK_ALIKES = ("red_button", "arrow_button")
 SPLITS = ("train", "val", "test")
 
@@ -55,14 +60,15 @@ def split_of_backgrounds(n_backgrounds: int, fractions, seed: int) -> list[str]:
     return out
 
 
-_RENDERER: ObjectRenderer | None = None
+_RENDERERS: dict[tuple[str, ...], ObjectRenderer] = {}
 
 
 def _renderer(names: list[str]) -> ObjectRenderer:
-    global _RENDERER  # one private pybullet client per worker process, made on first use
-    if _RENDERER is None:
-        _RENDERER = ObjectRenderer(names)
-    return _RENDERER
+    """One private pybullet client per worker process and object set, made on first use."""
+    key = tuple(names)
+    if key not in _RENDERERS:
+        _RENDERERS[key] = ObjectRenderer(names)
+    return _RENDERERS[key]
 
 
 def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
@@ -70,7 +76,11 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     rng = np.random.default_rng([config.seed, i])
     names = OBJECT_SETS[config.objects]
     log = PlacementLog()
-    placed = place_objects(names, rng, config.placement, log) if config.mode == "ar" else free_6d(names, rng)
+    decoys = DECOYS[config.objects]
+    if config.mode == "ar":
+        placed = place_objects(names, rng, config.placement, log, decoys)
+    else:
+        placed = free_6d(names, rng) + free_6d(list(decoys), rng, labelled=False)
     k = background.intrinsics
     poses, labels = {}, {}
     for p in placed:
@@ -84,7 +94,7 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
         if p.name in LOOK_ALIKES and not face_visible(cam, BUTTONS[p.name].face_centre):
             label = bop.UNKNOWN
         labels[p.name] = label
-    renderer = _renderer(names)
+    renderer = _renderer(names + list(decoys))
     rgb, seg = renderer.render(poses, k, random_light(rng))
     image = background.image.copy()
     drawn = seg >= 0
@@ -109,7 +119,7 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     return {"image": image, "objects": objects, "slots": slots, "placement": asdict(log)}
 
 
-def free_6d(names: list[str], rng: np.random.Generator) -> list:
+def free_6d(names: list[str], rng: np.random.Generator, labelled: bool = True) -> list:
     """Domain-randomised placement: every object at a random orientation, 0.25-0.6 m in front of the
     camera, anywhere in a cone that keeps it in view; poses are in the camera frame (the background's
     `table` is the identity), overlaps allowed as in a pile."""
@@ -124,7 +134,7 @@ def free_6d(names: list[str], rng: np.random.Generator) -> list:
         R = Rotation.random(random_state=int(rng.integers(2**31))).as_matrix()
         pose = np.eye(4)
         pose[:3, :3], pose[:3, 3] = R, [xy[0], xy[1] * 0.6, z]
-        out.append(Placed(name, name, pose, "free"))
+        out.append(Placed(name, name if labelled else "", pose, "free"))
     return out
 
 
@@ -221,7 +231,7 @@ def generate(
     if not backgrounds:
         raise ValueError("no usable backgrounds: every photo was skipped (see the reasons listed)")
     out.mkdir(parents=True, exist_ok=True)
-    bop.write_models(out / "models")
+    bop.write_models(out / "models", LABELS[config.objects])
     bop.atomic_write_json(out / "camera.json", bop.camera_json(backgrounds[0].intrinsics))
     splits = split_of_backgrounds(len(backgrounds), config.split, config.seed)
     todo = [i for i in range(config.n) if not (out / ".records" / f"{i:07d}.json").exists()]

@@ -18,9 +18,9 @@ from functools import cache
 import numpy as np
 from shapely.geometry import MultiPoint, Point
 
+from domains import catalogues
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS, CATALOGUE
-from domains.meshes import board_mesh, button_mesh
+from domains.buttons.catalogue import BOARDS, BUTTONS
 
 MARKER_CLEARANCE = 0.05  # m from the marker's centre kept free, so the marker stays readable
 
@@ -35,8 +35,7 @@ def compose(surface: np.ndarray, x: float, y: float, yaw: float, correction: np.
 
 @cache
 def hull_vertices(name: str) -> np.ndarray:
-    mesh = board_mesh(BOARDS[name]) if name in BOARDS else button_mesh(BUTTONS[name])
-    return np.asarray(mesh.convex_hull.vertices)
+    return np.asarray(catalogues.mesh(name).convex_hull.vertices)
 
 
 def footprint(name: str, pose_on_surface: np.ndarray):
@@ -84,7 +83,7 @@ def place_objects(
     free_slots: list[tuple[str, np.ndarray]] = []
     order = sorted(names, key=lambda n: n not in BOARDS) + list(decoys)
     for name in order:
-        spec = CATALOGUE[name]
+        spec = catalogues.spec(name)
         label = "" if name in decoys and name not in names else name
         if name in BUTTONS and free_slots and rng.random() < config.slot_probability:
             slot, slot_pose = free_slots.pop(int(rng.integers(len(free_slots))))

@@ -16,9 +16,10 @@ import cv2
 import numpy as np
 import pybullet as pb
 
+from domains import catalogues
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS
-from domains.meshes import board_files, board_mesh, button_files, button_mesh
+from domains.buttons.catalogue import BOARDS
+from domains.meshes import board_files, button_files
 from perception.camera import Intrinsics, gl_view
 
 
@@ -46,7 +47,7 @@ def random_light(rng: np.random.Generator) -> Light:
 
 @cache
 def _mesh(name: str):
-    return board_mesh(BOARDS[name]) if name in BOARDS else button_mesh(BUTTONS[name])
+    return catalogues.mesh(name)
 
 
 def full_mask(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> np.ndarray:
@@ -78,7 +79,7 @@ class ObjectRenderer:
                 )
                 body = pb.createMultiBody(0, -1, vis, physicsClientId=self.client)
             else:
-                obj, png = button_files(BUTTONS[name])
+                obj, png = button_files(catalogues.spec(name))
                 vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), physicsClientId=self.client)
                 body = pb.createMultiBody(0, -1, vis, physicsClientId=self.client)
                 tex = pb.loadTexture(str(png), physicsClientId=self.client)

@@ -93,7 +93,7 @@ def test_bop_files_parse_agree_and_masks_hold_the_projected_model(dataset):
     out, summary = dataset
     assert sum(summary["images_per_split"].values()) == 10
     info = json.loads((out / "models" / "models_info.json").read_text())
-    assert set(info) == {str(i) for i in bop.OBJ_IDS.values()} and all(v["diameter"] > 0 for v in info.values())
+    assert set(info) == {"1", "2", "3", "4", "5", "6"} and all(v["diameter"] > 0 for v in info.values())
     assert "symmetries_continuous" in info["3"] and "symmetries_discrete" in info["1"] and len(info["4"]) == 7
     images = 0
     for split in ("train", "val", "test"):
@@ -194,3 +194,27 @@ def test_domain_randomised_mode_renders_free_objects_over_random_shapes(tmp_path
     ]
     tilts = [np.degrees(np.arccos(abs(np.array(e["cam_R_m2c"]).reshape(3, 3)[1, 2]))) for g in gts for e in g]
     assert len(tilts) >= 6 and np.std(tilts) > 10  # orientations free in 6D, not resting poses
+
+
+@pytest.mark.parametrize("name", ["m8x50_socket", "m8x25_socket", "m6x30_hex"])
+def test_screw_on_its_side_matches_the_thesis_formula(name):
+    """theta_c = pi/2 - atan(r2 / l1), head-centre height z_c = r1 sin(theta_c) + l2 cos(theta_c) / 2, with
+    r1 the head radius, r2 its overhang over the shank, l1 the shank length and l2 the head length."""
+    from domains.screws.catalogue import SCREWS
+
+    s = SCREWS[name]
+    shank, head = s.parts
+    r1, r2, l1, l2 = head.radius, head.radius - shank.radius, shank.length, head.length
+    theta = np.pi / 2 - np.arctan(r2 / l1)
+    side = {r.name: r.pose for r in s.resting_poses}["side"]
+    assert np.degrees(np.arccos(side[2, 2])) == pytest.approx(np.degrees(theta), abs=1e-6)
+    head_centre = side @ np.r_[0, 0, head.z, 1]
+    assert head_centre[2] == pytest.approx(r1 * np.sin(theta) + l2 * np.cos(theta) / 2, abs=1e-9)
+
+
+def test_screw_set_labels_four_screws_and_renders_the_decoy_unlabelled(tmp_path, backgrounds):
+    summary = generate(tmp_path, backgrounds, DatasetConfig(objects="screws", n=3, seed=2))
+    assert set(summary["labels"]) <= {"m6x30_hex", "m8x16_round", "m8x25_socket", "m8x50_socket"}
+    assert "m4x40_countersunk" not in summary["labels"]
+    info = json.loads((tmp_path / "models" / "models_info.json").read_text())
+    assert set(info) == {"11", "12", "13", "14"} and len(info["11"]["symmetries_discrete"]) == 5

@@ -96,6 +96,9 @@ class CellExecutor:
         if self.believed_held is not None and obs.finger_width < MIN_HELD_WIDTH:
             self.events.append({"event": "lost grasp", "object": self.believed_held})
             self.believed_held = None
+            # The fingers closed on nothing: open them, so the next pick starts as it was taught.
+            self.cell.gripper.open()
+            obs = self.observation(with_image=needs_image)
         self._state = self.scene.state(self.detections, self.believed_held, obs.finger_width)
         self._fresh = True
         self.perceptions += 1

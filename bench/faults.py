@@ -66,8 +66,10 @@ def main() -> None:
     p = parser(__doc__.splitlines()[0], scenes=50)
     p.add_argument("--kinds", nargs="+", default=list(FAULTS), help=f"fault kinds (default {' '.join(FAULTS)})")
     args = p.parse_args()
-    jobs = dict(enumerate((k, s) for k in args.kinds for s in range(args.scenes)))
-    records = run_scenes("faults", Episode(jobs), range(len(jobs)), args.workers, args.resume, args.out)
+    # record ids are stable per (kind, seed), so `--resume` can redo one kind and keep the others
+    jobs = {list(FAULTS).index(k) * 10_000 + s: (k, s) for k in args.kinds for s in range(args.scenes)}
+    records = run_scenes("faults", Episode(jobs), sorted(jobs), args.workers, args.resume, args.out)
+    records = [r for r in records if r["seed"] in jobs]
     results = {}
     for kind in args.kinds:
         rs = [r for r in records if r["kind"] == kind]

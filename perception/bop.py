@@ -20,8 +20,18 @@ from perception.camera import Intrinsics
 
 UNKNOWN = "unknown_button"
 # ids are unique across object sets so a dataset's labels never depend on which set made it
-OBJ_IDS = {"board2": 1, "board3": 2, "red_button": 3, "arrow_button": 4, "safety_button": 5, UNKNOWN: 6,
-           "m6x30_hex": 11, "m8x16_round": 12, "m8x25_socket": 13, "m8x50_socket": 14}
+OBJ_IDS = {
+    "board2": 1,
+    "board3": 2,
+    "red_button": 3,
+    "arrow_button": 4,
+    "safety_button": 5,
+    UNKNOWN: 6,
+    "m6x30_hex": 11,
+    "m8x16_round": 12,
+    "m8x25_socket": 13,
+    "m8x50_socket": 14,
+}
 # the body each class's model is made from (unknown_button: the red/arrow body they share)
 MODEL_OF = {**{n: n for n in OBJ_IDS if n != UNKNOWN}, UNKNOWN: "red_button"}
 

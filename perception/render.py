@@ -63,6 +63,23 @@ def full_mask(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> np.ndar
     return mask.astype(bool)
 
 
+def _window(poses: dict[str, np.ndarray], k: Intrinsics, margin: int = 4) -> tuple[int, int, int, int] | None:
+    """Pixel window (x0, y0, x1, y1) covering every object's projected convex hull, or None."""
+    lo, hi = np.array([np.inf, np.inf]), np.array([-np.inf, -np.inf])
+    for name, pose in poses.items():
+        v = np.asarray(_mesh(name).convex_hull.vertices) @ pose[:3, :3].T + pose[:3, 3]
+        v = v[v[:, 2] > 1e-3]
+        if len(v) == 0:
+            continue
+        uv = k.project(v)
+        lo, hi = np.minimum(lo, uv.min(axis=0)), np.maximum(hi, uv.max(axis=0))
+    if not np.all(np.isfinite(lo)):
+        return None
+    x0, y0 = (max(0, int(np.floor(c)) - margin) for c in lo)
+    x1, y1 = min(k.width, int(np.ceil(hi[0])) + margin), min(k.height, int(np.ceil(hi[1])) + margin)
+    return (x0, y0, x1, y1) if x1 > x0 and y1 > y0 else None
+
+
 class ObjectRenderer:
     """A private DIRECT pybullet client holding one visual body per catalogue object."""
 
@@ -92,16 +109,27 @@ class ObjectRenderer:
             pb.resetBasePositionAndOrientation(body, [0, 0, -100], [0, 0, 0, 1], physicsClientId=self.client)
 
     def render(self, poses: dict[str, np.ndarray], k: Intrinsics, light: Light) -> tuple[np.ndarray, np.ndarray]:
-        """(rgb, segmentation) with `poses` given in the camera frame; segmentation holds body ids, -1 empty."""
+        """(rgb, segmentation) with `poses` given in the camera frame; segmentation holds body ids, -1 empty.
+
+        Only the window that the objects' hulls project into is rendered (the same camera with its
+        principal point shifted), since the renderer's cost follows the pixels it fills.
+        """
+        rgb = np.zeros((k.height, k.width, 3), np.uint8)
+        seg = np.full((k.height, k.width), -1, np.int32)
+        window = _window(poses, k)
+        if window is None:
+            return rgb, seg
+        x0, y0, x1, y1 = window
+        sub = Intrinsics(x1 - x0, y1 - y0, k.fx, k.fy, k.cx - x0, k.cy - y0)
         self._park()
         for name, pose in poses.items():
             pos, quat = P.to_xyz_quat(pose)
             pb.resetBasePositionAndOrientation(self.bodies[name], pos, quat, physicsClientId=self.client)
-        _, _, rgba, _, seg = pb.getCameraImage(
-            k.width,
-            k.height,
+        _, _, rgba, _, sub_seg = pb.getCameraImage(
+            sub.width,
+            sub.height,
             viewMatrix=gl_view(np.eye(4)),
-            projectionMatrix=k.gl_projection(near=0.02, far=3.0),
+            projectionMatrix=sub.gl_projection(near=0.02, far=3.0),
             renderer=pb.ER_TINY_RENDERER,
             lightDirection=list(light.direction),
             lightColor=list(light.colour),
@@ -111,8 +139,9 @@ class ObjectRenderer:
             shadow=0,
             physicsClientId=self.client,
         )
-        rgb = np.asarray(rgba, np.uint8).reshape(k.height, k.width, 4)[:, :, :3]
-        return rgb, np.asarray(seg, np.int32).reshape(k.height, k.width)
+        rgb[y0:y1, x0:x1] = np.asarray(rgba, np.uint8).reshape(sub.height, sub.width, 4)[:, :, :3]
+        seg[y0:y1, x0:x1] = np.asarray(sub_seg, np.int32).reshape(sub.height, sub.width)
+        return rgb, seg
 
     def close(self) -> None:
         if pb.isConnected(self.client):

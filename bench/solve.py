@@ -141,7 +141,9 @@ def main() -> None:
         n = args.scenes if noise == 0 else min(args.scenes, args.noise_scenes)
         jobs += [(seed, fam, noise) for fam in args.families for seed in range(n)]
     index = dict(enumerate(jobs))
-    records = run_scenes("solve", _Job(index), range(len(jobs)), args.workers, args.resume, args.out)
+    # round-robin over (noise, family) cells, so a run stopped early has every cell at a similar N
+    order = sorted(index, key=lambda i: (index[i][0], index[i][2], index[i][1]))
+    records = run_scenes("solve", _Job(index), order, args.workers, args.resume, args.out)
     summary = {
         "benchmark": "solve",
         "N_episodes": len(records),

@@ -243,4 +243,3 @@ class Cell:
 
     def held_object(self) -> str | None:
         return self.name_of(self.gripper.held)
-

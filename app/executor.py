@@ -41,6 +41,8 @@ def retarget(ref_pose: np.ndarray, relative: np.ndarray, symmetric: bool, world_
 
 JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
 RETREAT = 0.05  # m straight up after a jam, before anything else moves
+SEARCH_RADII = (0.0008, 0.0016, 0.0024, 0.0032)  # m: spiral rings tried after a jam (chamfer 1.5 mm)
+SEARCH_LIFT = 0.004  # m lifted between two tries, enough to clear the rim
 
 
 @dataclass
@@ -171,6 +173,10 @@ class CellExecutor:
             above = float((P.inverse(target) @ result.reached)[2, 3] * -1)  # tool z points down
             if above > JAM_HEIGHT:
                 self.events.append({"event": "jammed", "label": label, "above_mm": above * 1000, "force_N": force})
+                found = self._search_hole(target, label, ref)
+                if found is not None:
+                    self.events.append({"event": "found the hole", "label": label, "offset_mm": found * 1000})
+                    return None
                 up = P.make((0, 0, RETREAT)) @ self.cell.arm.tcp_pose()
                 self.cell.motion.move_linear(up, "retreat from jam", check=self.checks(ref))
                 return f"{label}: jammed {above * 1000:.1f} mm above the seat with {force:.0f} N on the wrist"
@@ -182,6 +188,24 @@ class CellExecutor:
                 f"{label}: ended {result.position_error * 1000:.1f} mm / "
                 f"{np.degrees(result.rotation_error):.2f} deg from its target"
             )
+        return None
+
+    def _search_hole(self, target: np.ndarray, label: str, ref: str) -> float | None:
+        """The fitter's way with a peg that meets the rim: back off a few millimetres and feel for the
+        hole on a widening spiral of guarded descents around the target, using only the wrist force and
+        the tool height. Returns the lateral offset (m) that went in, or None."""
+        for radius in SEARCH_RADII:
+            for angle in np.arange(8) * np.pi / 4 + radius * 400:
+                offset = P.make((radius * np.cos(angle), radius * np.sin(angle), 0.0))
+                trial = target @ offset  # lateral in the tool frame, which points along the slot axis
+                above = P.make((0, 0, SEARCH_LIFT)) @ trial
+                try:
+                    self.cell.motion.move_linear(above, f"{label} (search)", check=self.checks(ref))
+                    result, _ = self.cell.motion.move_guarded(trial, f"{label} (search)", check=self.checks(ref))
+                except (CollisionError, ValueError):
+                    continue
+                if float((P.inverse(trial) @ result.reached)[2, 3] * -1) <= JAM_HEIGHT:
+                    return radius
         return None
 
     def gripper(self, command: str, expect: str | None, action: int = 0) -> str | None:

@@ -135,6 +135,11 @@ def main() -> None:
     p.add_argument(
         "--families", nargs="+", default=list(FAMILIES), help=f"goal families (default {' '.join(FAMILIES)})"
     )
+    p.add_argument(
+        "--summarise-only",
+        action="store_true",
+        help="write solve.json from the finished episodes on disk without running more (an early stop)",
+    )
     args = p.parse_args()
     jobs = []
     for noise in args.noise:
@@ -143,10 +148,17 @@ def main() -> None:
     index = dict(enumerate(jobs))
     # round-robin over (noise, family) cells, so a run stopped early has every cell at a similar N
     order = sorted(index, key=lambda i: (index[i][0], index[i][2], index[i][1]))
-    records = run_scenes("solve", _Job(index), order, args.workers, args.resume, args.out)
+    if args.summarise_only:
+        import json
+
+        lines = (args.out / "solve.partial.jsonl").read_text().splitlines()
+        records = [r for r in map(json.loads, filter(None, lines)) if r["seed"] in index]
+    else:
+        records = run_scenes("solve", _Job(index), order, args.workers, args.resume, args.out)
     summary = {
         "benchmark": "solve",
         "N_episodes": len(records),
+        "complete": len(records) == len(index),
         "results": summarise(records),
         "goal": "100 % pick and >= 99 % insertion at noise 0",
         "config": {

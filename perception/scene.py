@@ -4,8 +4,8 @@ A button is in a slot when its distance to the slot's seated pose is under a thr
 double-check holds: the button's nearest slot is that slot and the slot's nearest button is that
 button. Distances are centre-to-centre (CC: button centre to seated centre), the symmetric average
 distance (AD-S: mean distance from the model points at the seated pose to the nearest model point at
-the detected pose, computed with a KD-tree), or `seated` (the execution test: distance from the seated
-pose with the tilt bounded too, so a button jammed on the rim or tipped in the hole is not "in").
+the detected pose, computed with a KD-tree), or `seated` (the execution test: within 3 mm of the seat along
+the slot axis and 5 degrees of it, so a button jammed on the rim or tipped in the hole is not "in").
 Gripper atoms come from the robot's own signals: what the executor believes it picked, confirmed by
 the finger width.
 """
@@ -29,6 +29,7 @@ METRICS = ("seated", "cc", "ads")
 # thesis's swept CC / AD-S thresholds are for the semantics study, where 50 mm is typical.
 DEFAULT_THRESHOLD = {"seated": 0.003, "cc": 0.010, "ads": 0.010}
 SEATED_TILT = np.radians(5.0)
+SEATED_LATERAL = 0.008  # m: well inside this slot's 11.5 mm hole radius, far from the next slot (50 mm)
 MIN_HELD_WIDTH = 0.004  # m: below this the pads have closed on nothing
 MODEL_POINTS = 2000  # surface samples for AD-S: at 500 the sampling alone reads 1.4 mm for a perfect pose
 UPRIGHT_TILT = np.radians(30)
@@ -85,8 +86,11 @@ class SceneManager:
                     elif self.metric == "ads":
                         out[(button, slot)] = ads_distance(button, poses[button], seated)
                     else:
+                        # REFERENCE's seated test: along the slot axis and tilt; sideways the hole itself
+                        # holds a seated button, so lateral only has to say "this hole, not the next"
                         err = seat_error(BUTTONS[button], poses[button], slot_pose)
-                        out[(button, slot)] = err.distance if err.tilt <= SEATED_TILT else np.inf
+                        inside = err.tilt <= SEATED_TILT and err.lateral < SEATED_LATERAL
+                        out[(button, slot)] = abs(err.axial) if inside else np.inf
         return out
 
     def assignments(self, detections: list[Detection], exclude: tuple[str, ...] = ()) -> list[SlotAssignment]:

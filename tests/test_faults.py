@@ -41,11 +41,12 @@ def run(fault: str, seed: int = 0, scene=SCENE):
     return report, truth
 
 
-def test_jam_is_detected_and_the_insert_retried():
+def test_jam_is_detected_and_the_hole_found_or_the_insert_retried():
     r, _ = run("jam@2")
-    assert r.success and r.replans == 1
     jam = next(e for e in r.events if e["event"] == "jammed")
     assert jam["above_mm"] > 1.5 and jam["force_N"] > 40
+    searched = any(e["event"] == "found the hole" for e in r.events)
+    assert r.success and (searched or r.replans == 1)
 
 
 def test_nudged_button_is_missed_then_found_again():

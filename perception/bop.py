@@ -54,6 +54,23 @@ def atomic_write_png(path: Path, image: np.ndarray) -> None:
     atomic_write_bytes(path, buf.tobytes())
 
 
+def atomic_write_mask(path: Path, mask: np.ndarray) -> None:
+    """A 1-bit PNG (reads back as 0/255 in OpenCV, 0/1 elsewhere; BOP tools test > 0): 8x faster to
+    encode than an 8-bit one (measured 0.9 vs 7 ms at 1280 x 720)."""
+    ok, buf = cv2.imencode(".png", mask.astype(np.uint8) * 255, [cv2.IMWRITE_PNG_BILEVEL, 1])
+    if not ok:
+        raise OSError(f"could not encode {path}")
+    atomic_write_bytes(path, buf.tobytes())
+
+
+def atomic_write_jpg(path: Path, image: np.ndarray, quality: int = 95) -> None:
+    """RGB as JPEG, as BOP's own rendered training sets store it (2 ms against 64 ms for PNG here)."""
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        raise OSError(f"could not encode {path}")
+    atomic_write_bytes(path, buf.tobytes())
+
+
 def model_mesh(name: str):
     return catalogues.mesh(MODEL_OF[name])
 

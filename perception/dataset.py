@@ -98,10 +98,12 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     rgb, seg = renderer.render(poses, k, random_light(rng))
     image = background.image.copy()
     drawn = seg >= 0
-    image[drawn] = rgb[drawn]
-    if config.noise_sigma > 0:
-        noise = rng.standard_normal(image.shape, dtype=np.float32) * config.noise_sigma
-        image = np.clip(image + noise, 0, 255).astype(np.uint8)
+    cv2.copyTo(rgb, drawn.astype(np.uint8), image)  # composite through the render's mask
+    if config.noise_sigma > 0:  # OpenCV's generator, seeded from this image's own stream: 5x numpy's speed
+        cv2.setRNGSeed(int(rng.integers(2**31)))
+        noise = np.empty(image.shape, np.int16)
+        cv2.randn(noise, 0, config.noise_sigma)
+        image = cv2.add(image, noise, dtype=cv2.CV_8U)
     objects = []
     for name, cam in poses.items():
         full = full_mask(name, cam, k)
@@ -171,11 +173,11 @@ def random_backgrounds(k, n: int, seed: int) -> list[Background]:
 
 def _write_image(out: Path, split: str, scene: int, im: int, result: dict) -> dict:
     folder = out / split / f"{scene:06d}"
-    bop.atomic_write_png(folder / "rgb" / f"{im:06d}.png", cv2.cvtColor(result["image"], cv2.COLOR_RGB2BGR))
+    bop.atomic_write_jpg(folder / "rgb" / f"{im:06d}.jpg", cv2.cvtColor(result["image"], cv2.COLOR_RGB2BGR))
     gts, infos = [], []
     for g, obj in enumerate(o for o in result["objects"] if o["label"]):
-        bop.atomic_write_png(folder / "mask" / f"{im:06d}_{g:06d}.png", obj["full"].astype(np.uint8) * 255)
-        bop.atomic_write_png(folder / "mask_visib" / f"{im:06d}_{g:06d}.png", obj["visible"].astype(np.uint8) * 255)
+        bop.atomic_write_mask(folder / "mask" / f"{im:06d}_{g:06d}.png", obj["full"])
+        bop.atomic_write_mask(folder / "mask_visib" / f"{im:06d}_{g:06d}.png", obj["visible"])
         gts.append(bop.gt_entry(obj["label"], np.array(obj["pose"])))
         n_all, n_vis = int(obj["full"].sum()), int(obj["visible"].sum())
         infos.append(
@@ -323,7 +325,7 @@ def preview(out: Path, records: list[dict]) -> Path:
 
     tiles = []
     for r in records:
-        img = cv2.imread(str(out / r["split"] / f"{r['scene']:06d}" / "rgb" / f"{r['im']:06d}.png"))
+        img = cv2.imread(str(out / r["split"] / f"{r['scene']:06d}" / "rgb" / f"{r['im']:06d}.jpg"))
         K = np.array(r["cam_K"]).reshape(3, 3)
         k = Intrinsics(img.shape[1], img.shape[0], K[0, 0], K[1, 1], K[0, 2], K[1, 2])
         for g in r["gt"]:

@@ -63,4 +63,4 @@ def test_dataset_generate_command(tmp_path, capsys):
     assert main(["dataset", "generate", "--capture", "3", "--n", "3", "--out", str(out), "--seed", "2"]) == 0
     assert "backgrounds: 3 usable" in capsys.readouterr().out
     assert (out / "camera.json").exists() and (out / "preview.png").exists()
-    assert len(list(out.glob("*/*/rgb/*.png"))) == 3
+    assert len(list(out.glob("*/*/rgb/*.jpg"))) == 3

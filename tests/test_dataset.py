@@ -132,7 +132,7 @@ def test_a_killed_run_resumes_to_the_same_dataset(tmp_path, backgrounds, dataset
         for scene in (out / split).glob("*"):
             other = again / split / scene.name
             assert (scene / "scene_gt.json").read_text() == (other / "scene_gt.json").read_text()
-            for png in (scene / "rgb").glob("*.png"):
+            for png in (scene / "rgb").glob("*.jpg"):
                 assert np.array_equal(cv2.imread(str(png)), cv2.imread(str(other / "rgb" / png.name)))
 
 

@@ -23,8 +23,9 @@ def _screw(name, d, shank, head_d, head_k, rgba, flat_head, hex_head=False) -> B
     parts = (Cylinder(d / 2, shank, z0 + shank / 2), Cylinder(head_d / 2, head_k, z0 + shank + head_k / 2))
     mass = _DENSITY * 3.1416 * ((d / 2) ** 2 * shank + (head_d / 2) ** 2 * head_k)
     rests = (("side", 0.75), ("on_head", 0.25)) if flat_head else (("side", 1.0),)
-    return ButtonSpec(name, "Screw", parts, mass, rgba, "plain", grasp_height=0.0, rests=rests,
-                      head_sections=6 if hex_head else 0)
+    return ButtonSpec(
+        name, "Screw", parts, mass, rgba, "plain", grasp_height=0.0, rests=rests, head_sections=6 if hex_head else 0
+    )
 
 
 # hex head: the prism's circumradius is across-flats / sqrt(3)

@@ -17,7 +17,7 @@ import pybullet as pb
 
 from app.scene import SceneSpec
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS
+from domains.buttons.catalogue import BOARDS, BUTTONS, slot_board
 from domains.meshes import board_files, button_files, marker_files
 from perception.camera import gl_view, look_at
 from skills.arm import Arm
@@ -98,8 +98,8 @@ class Cell:
                 continue
             spec = BUTTONS[p.name]
             if p.slot is not None:
-                board = p.slot.split("_slot")[0]
-                pose = spec.seated_pose(BOARDS[board].slot_poses(board_poses[board])[p.slot])
+                board = slot_board(p.slot)
+                pose = spec.seated_pose(board.slot_poses(board_poses[board.name])[p.slot])
                 pose = P.make((0, 0, 0.0005)) @ pose
             else:
                 rest = {r.name: r.pose for r in spec.resting_poses}[p.resting]
@@ -198,8 +198,8 @@ class Cell:
         return P.from_xyz_quat(pos, quat)
 
     def slot_pose(self, slot: str) -> np.ndarray:
-        board = slot.split("_slot")[0]
-        return BOARDS[board].slot_poses(self.pose(board))[slot]
+        board = slot_board(slot)
+        return board.slot_poses(self.pose(board.name))[slot]
 
     def name_of(self, body: int | None) -> str | None:
         for name, b in self.bodies.items():

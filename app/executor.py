@@ -14,7 +14,7 @@ import numpy as np
 from app.cell import PERCEIVE_Q, Cell
 from app.faults import FaultInjector
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS, slot_board
+from domains.buttons.catalogue import BOARDS, BUTTONS, seen_as, slot_board
 from domains.learn import WORLD, Move
 from perception.plugin import Detection, Observation, Perception
 from perception.scene import MIN_HELD_WIDTH, SceneManager
@@ -37,6 +37,11 @@ def retarget(ref_pose: np.ndarray, relative: np.ndarray, symmetric: bool, world_
     # The tool heading responds to the spin exactly only for an upright reference; one refinement fixes tilt.
     turn += world_yaw - P.yaw(spun)
     return ref_pose @ P.make(rotation=P.rot_z(turn)) @ relative
+
+
+def _height_above(target: np.ndarray, reached: np.ndarray) -> float:
+    """How far short of `target` the tool stopped along its own axis (tool z points into the part)."""
+    return float(-(P.inverse(target) @ reached)[2, 3])
 
 
 JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
@@ -123,7 +128,7 @@ class CellExecutor:
         5 cm of the tool as the move starts: the one being grasped or just released), and a held part
         may touch those and the table it is lifted from."""
         held = self.cell.gripper.held
-        near = {ref.split("_slot")[0]} if ref and ref != WORLD else set()
+        near = {seen_as(ref)} if ref and ref != WORLD else set()
         tcp = self.cell.arm.tcp_pose()[:3, 3]
         near |= {b for b in (self.believed_held, self.released) if b}  # the part in hand or just let go
         for b in BUTTONS:  # as perceived: the executor knows parts only through perception
@@ -170,7 +175,7 @@ class CellExecutor:
             return str(exc)
         self.events.append({"event": "move", "label": label, "error_mm": result.position_error * 1000})
         if guarded and result.stopped_early:
-            above = float((P.inverse(target) @ result.reached)[2, 3] * -1)  # tool z points down
+            above = _height_above(target, result.reached)
             if above > JAM_HEIGHT:
                 self.events.append({"event": "jammed", "label": label, "above_mm": above * 1000, "force_N": force})
                 found = self._search_hole(target, label, ref)
@@ -204,7 +209,7 @@ class CellExecutor:
                     result, _ = self.cell.motion.move_guarded(trial, f"{label} (search)", check=self.checks(ref))
                 except (CollisionError, ValueError):
                     continue
-                if float((P.inverse(trial) @ result.reached)[2, 3] * -1) <= JAM_HEIGHT:
+                if _height_above(trial, result.reached) <= JAM_HEIGHT:
                     return radius
         return None
 

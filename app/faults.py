@@ -22,7 +22,7 @@ import pybullet as pb
 from scipy.spatial.transform import Rotation
 
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS
+from domains.buttons.catalogue import BOARDS, BUTTONS, seen_as
 
 KINDS = {"jam": 5.0, "drop": 0.0, "nudge": 5.0, "miss": 0.0, "noise": 3.0}
 
@@ -84,7 +84,7 @@ class FaultInjector:
     def perception(self, action: int, detections: list, reference: str | None) -> list:
         f = self._due("miss", action)
         if f and reference:
-            seen = reference.split("_slot")[0]  # a slot is seen through its board
+            seen = seen_as(reference)
             f.fired, f.detail = True, f"detection of {seen} dropped"
             return [d for d in detections if d.name != seen]
         f = self._due("noise", action)
@@ -107,7 +107,7 @@ class FaultInjector:
             return
         angle = self.rng.uniform(-np.pi, np.pi)
         shift = np.array([np.cos(angle), np.sin(angle), 0.0]) * f.value / 100
-        board = reference.split("_slot")[0] if "_slot" in reference else None
+        board = seen_as(reference) if "_slot" in reference else None
         names = [reference] if reference in BUTTONS else [board] if board in BOARDS else []
         if board in BOARDS:  # what sits in the board moves with it
             slots = BOARDS[board].slot_poses(cell.pose(board))

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from domains.buttons.catalogue import BOARDS, BUTTONS, CATALOGUE
+from domains.buttons.catalogue import BOARDS, BUTTONS, CATALOGUE, slot_board
 from perception.camera import AZURE_KINECT_1280x720, Intrinsics
 
 SCHEMA_VERSION = 1
@@ -239,7 +239,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
                 raise SceneError(f"{where}.slot: unknown slot {slot!r}; known slots: {', '.join(all_slots)}")
             if slot in used_slots:
                 raise SceneError(f"{where}.slot: {slot} already holds {used_slots[slot]}")
-            board = slot.split("_slot")[0]
+            board = slot_board(slot).name
             if board not in objects:
                 raise SceneError(f"{where}.slot: {slot} is on {board}, which is not in the scene")
             used_slots[slot] = name

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from app.cell import Cell
 from app.judge import SEATED_POSITION, SEATED_TILT
 from domains import pose as P
-from domains.buttons.catalogue import BUTTONS
+from domains.buttons.catalogue import BUTTONS, slot_board
 from domains.objects import SeatError, seat_error
 from skills.scripted import insert, insertion_tcp, pick, top_down_tcp
 
@@ -31,7 +31,7 @@ class EpisodeResult:
 def pick_and_insert(cell: Cell, button: str, slot: str) -> EpisodeResult:
     """Grasp `button` from above with the fingers across the target board, insert it, judge it."""
     spec = BUTTONS[button]
-    board_yaw = P.yaw(cell.pose(slot.split("_slot")[0]))
+    board_yaw = P.yaw(cell.pose(slot_board(slot).name))
     result = pick(cell.motion, cell.gripper, top_down_tcp(spec, cell.pose(button), board_yaw))
     if not result.ok:
         return EpisodeResult(button, slot, False, None)

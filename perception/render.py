@@ -10,7 +10,6 @@ object as if nothing covered it) are rasterised from the projected mesh.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import cv2
 import numpy as np
@@ -45,14 +44,9 @@ def random_light(rng: np.random.Generator) -> Light:
     )
 
 
-@cache
-def _mesh(name: str):
-    return catalogues.mesh(name)
-
-
 def full_mask(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> np.ndarray:
     """Pixels the object covers when nothing occludes it (boolean image)."""
-    mesh = _mesh(name)
+    mesh = catalogues.mesh(name)
     v = mesh.vertices @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
     mask = np.zeros((k.height, k.width), np.uint8)
     if np.any(v[:, 2] <= 1e-3):
@@ -67,7 +61,7 @@ def _window(poses: dict[str, np.ndarray], k: Intrinsics, margin: int = 4) -> tup
     """Pixel window (x0, y0, x1, y1) covering every object's projected convex hull, or None."""
     lo, hi = np.array([np.inf, np.inf]), np.array([-np.inf, -np.inf])
     for name, pose in poses.items():
-        v = np.asarray(_mesh(name).convex_hull.vertices) @ pose[:3, :3].T + pose[:3, 3]
+        v = np.asarray(catalogues.mesh(name).convex_hull.vertices) @ pose[:3, :3].T + pose[:3, 3]
         v = v[v[:, 2] > 1e-3]
         if len(v) == 0:
             continue

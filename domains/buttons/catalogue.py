@@ -63,5 +63,11 @@ def slot_board(slot: str) -> BoardSpec:
     return BOARDS[board]
 
 
+def seen_as(name: str) -> str:
+    """The catalogue object a name is perceived as: a slot is seen through its board, anything else
+    is itself (`board3_slot2` -> board3, `red_button` -> red_button)."""
+    return slot_board(name).name if "_slot" in name else name
+
+
 def all_slots() -> list[str]:
     return [s for b in BOARDS.values() for s in b.slot_names]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -56,11 +57,13 @@ def _perception(args):
     options = {}
     if name == "auto":
         name, why = "oracle", "posenet is not installed"
-        if "posenet" in available():
+        if "posenet" in available() and importlib.util.find_spec("torch") is None:
+            why = "posenet's extra (torch, timm, effdet) is not installed"
+        elif "posenet" in available():
             try:
                 from perception.posenet.plugin import default_checkpoint
 
-                if default_checkpoint() is not None:
+                if args.checkpoint or default_checkpoint() is not None:
                     name, why = "posenet", "posenet and its checkpoint are installed"
                 else:
                     why = "posenet is installed but has no checkpoint"
@@ -69,7 +72,12 @@ def _perception(args):
         print(f"perception: {name} ({why})")
     if name == "oracle":
         options = {"noise_mm": args.noise_mm, "noise_deg": args.noise_deg, "dropout": args.dropout, "seed": args.seed}
-    return load(name, **options)
+    elif name == "posenet":
+        options = {"checkpoint": args.checkpoint, "prior": not args.no_prior}
+    try:
+        return load(name, **options)
+    except FileNotFoundError as exc:
+        raise PerceptionError(str(exc)) from exc
 
 
 def cmd_teach(args) -> int:
@@ -202,11 +210,154 @@ def cmd_dataset(args) -> int:
     for f, why in skipped:
         print(f"skipped {f}: {why}")
     print(f"backgrounds: {len(backgrounds)} usable, {len(skipped)} skipped ({source})")
-    config = DatasetConfig(objects=args.objects, n=args.n, seed=args.seed, source=source, mode=args.mode)
+    config = DatasetConfig(
+        objects=args.objects, n=args.n, seed=args.seed, source=source, mode=args.mode, placement=_region(args.region)
+    )
     summary = generate(args.out, backgrounds, config, skipped, workers=args.workers)
     print(f"dataset: {args.out}: {summary['images_per_split']} images, labels {summary['labels']}")
     print(f"placement: {summary['placement']}; preview: {Path(args.out) / 'preview.png'}")
     return 0
+
+
+def _needs_posenet(what: str):
+    try:
+        import perception.posenet.train  # noqa: F401
+    except ImportError as exc:
+        raise PerceptionError(f"{what} needs the posenet extra (pip install -e '.[posenet]'): {exc}") from exc
+
+
+def cmd_train(args) -> int:
+    _needs_posenet("train")
+    from perception.posenet.train import TrainConfig, train
+
+    cfg = TrainConfig(
+        data=str(args.data),
+        preset=args.preset,
+        epochs=args.epochs,
+        batch=args.batch,
+        lr=args.lr,
+        patience=args.patience,
+        seed=args.seed,
+        pretrained=not args.no_pretrained,
+        steps_per_epoch=args.steps_per_epoch,
+        workers=args.workers,
+        time_budget_s=args.time_budget_min * 60 if args.time_budget_min else None,
+    )
+    try:
+        result = train(cfg, Path(args.out))
+    except (ValueError, FileNotFoundError) as exc:
+        raise PerceptionError(str(exc)) from exc
+    state = "finished" if result["finished"] else "stopped (re-run the same command to resume)"
+    print(
+        f"train: {state} after {result['epochs_done']} epochs, {result['elapsed_s'] / 60:.1f} min; "
+        f"model: {Path(args.out) / 'model.pt'}, curve: {Path(args.out) / 'training_curve.png'}"
+    )
+    return 0
+
+
+def cmd_eval_semantics(args) -> int:
+    from perception.bop import atomic_write_json
+    from perception.semantics import from_dataset, plot, sweep
+
+    if args.perception == "posenet":
+        _needs_posenet("eval semantics --perception posenet")
+    try:
+        images = from_dataset(
+            Path(args.data),
+            args.split,
+            args.perception,
+            Path(args.checkpoint) if args.checkpoint else None,
+            noise_mm=args.noise_mm,
+            limit=args.limit,
+            seed=args.seed,
+        )
+    except (ValueError, FileNotFoundError) as exc:
+        raise PerceptionError(str(exc)) from exc
+    result = sweep(images)
+    result.update(
+        {
+            "data": str(args.data),
+            "split": args.split,
+            "perception": args.perception,
+            "noise_mm": args.noise_mm,
+            "checkpoint": args.checkpoint,
+        }
+    )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out / "semantics.json", result)
+    plot(result, out / "semantics_pr.png", f"button in slot: {args.perception}, {result['images']} images")
+    for metric in ("cc", "ads"):
+        b = result[metric]["best"]
+        print(
+            f"{metric.upper():>4}: best F1 {b['f1']:.4f} at {b['threshold_mm']:.0f} mm "
+            f"(precision {b['precision']:.3f}, recall {b['recall']:.3f}); sweep {result[metric]['sweep_s']:.2f} s"
+        )
+    print(
+        f"AD-S / CC sweep time: {result['ads_cc_time_ratio']:.1f}x; "
+        f"{out / 'semantics.json'}, {out / 'semantics_pr.png'}"
+    )
+    return 0
+
+
+def cmd_eval(args) -> int:
+    if args.what == "semantics":
+        return cmd_eval_semantics(args)
+    if not args.checkpoint:
+        raise PerceptionError("eval poses needs --checkpoint PATH (model.pt from `teachcell train`)")
+    _needs_posenet("eval")
+    from perception.posenet.evaluate import evaluate
+
+    try:
+        metrics = evaluate(
+            Path(args.data),
+            Path(args.checkpoint),
+            Path(args.out),
+            split=args.split,
+            limit=args.limit,
+            overlays=args.overlays,
+        )
+    except (ValueError, FileNotFoundError) as exc:
+        raise PerceptionError(str(exc)) from exc
+
+    def num(v, fmt: str, scale: float = 1.0) -> str:
+        return "-" if v is None else format(v * scale, fmt)
+
+    for key in ("raw", "prior"):
+        print(f"{key} poses" + (" (support prior: table plane from the marker)" if key == "prior" else " (network)"))
+        rows = metrics[key]
+        for name, m in [*rows["per_class"].items(), ("average", rows["average"] | {"n": metrics["images"]})]:
+            print(
+                f"{name:>15}: AP {num(m['ap'], '.3f')}  AD-S {num(m['ads_mm'], '.2f')} mm  "
+                f"ADD-S {num(m['adds_correct'], '.1f', 100)} %"
+                + (f"  ADD {num(m['add_correct'], '.1f', 100)} %" if m.get("add_correct") is not None else "")
+                + (f"  (n={m['n']})" if name != "average" else f"  ({m['n']} images)")
+            )
+    print(f"eval: {Path(args.out) / 'metrics.json'}, {Path(args.out) / 'results.csv'}, overlays in {args.out}")
+    return 0
+
+
+def _region(text: str):
+    """Where objects are placed, in the marker frame: `marker` (+-16 cm around it, the thesis's setup),
+    `cell` (the cell's workspace, where solve finds its parts), or `x0,x1,y0,y1` in metres."""
+    from app.scene import BOARD_REGION, BUTTON_REGION, MarkerSpec
+    from perception.placement import PlacementConfig
+
+    if text == "marker":
+        return PlacementConfig()
+    if text == "cell":
+        mx, my = MarkerSpec().xy
+        (x0, x1), (y0, y1) = (
+            (min(BUTTON_REGION[i][0], BOARD_REGION[i][0]), max(BUTTON_REGION[i][1], BOARD_REGION[i][1])) for i in (0, 1)
+        )
+        return PlacementConfig(x=(x0 - mx, x1 - mx), y=(y0 - my, y1 - my))
+    try:
+        x0, x1, y0, y1 = (float(v) for v in text.split(","))
+    except ValueError:
+        raise SceneError(f"--region {text!r}: give marker, cell, or x0,x1,y0,y1 in metres") from None
+    if not (x0 < x1 and y0 < y1):
+        raise SceneError(f"--region {text!r}: bounds must increase (x0 < x1, y0 < y1)")
+    return PlacementConfig(x=(x0, x1), y=(y0, y1))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -231,6 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--noise-mm", type=float, default=0.0, help="oracle: pose noise sigma, mm")
         p.add_argument("--noise-deg", type=float, default=0.0, help="oracle: rotation noise sigma, degrees")
         p.add_argument("--dropout", type=float, default=0.0, help="oracle: probability a detection is dropped")
+        p.add_argument("--checkpoint", help="posenet: model.pt from `teachcell train` (default: the shipped one)")
+        p.add_argument("--no-prior", action="store_true", help="posenet: raw network poses, no support prior")
         p.add_argument("--domain-dir", help="folder of skills.yaml and domain.pddl (default domains/buttons)")
 
     p = sub.add_parser("teach", help="carry out demonstrations and learn PDDL actions from them")
@@ -277,7 +430,17 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         help="take N background photos in the cell around the marker (with --mode dr: N random-shape backgrounds)",
     )
-    g.add_argument("--distance", default="near", help="capture distance: near (~28 cm), far (~49 cm) or mixed")
+    g.add_argument(
+        "--distance",
+        default="near",
+        help="capture distance: near (~28 cm), far (~49 cm), mixed, or cell (around the cell's own camera)",
+    )
+    g.add_argument(
+        "--region",
+        default="marker",
+        help="placement region in the marker frame: marker (+-16 cm, default), cell (the cell's workspace), "
+        "or x0,x1,y0,y1 (m)",
+    )
     g.add_argument("--backgrounds", help="folder of real photos of the table with the marker")
     g.add_argument("--calibration", help="calibration of those photos (OpenCV YAML or JSON: K, distortion)")
     g.add_argument("--marker-id", type=int, default=0, help="ArUco id (DICT_4X4_50) in the photos (default 0)")
@@ -287,6 +450,38 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     g.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     g.set_defaults(func=cmd_dataset)
+
+    p = sub.add_parser("train", help="train a posenet preset on a BOP dataset (resumes when re-run)")
+    p.add_argument("--data", required=True, help="BOP dataset folder from `teachcell dataset generate`")
+    p.add_argument("--preset", default="lite", help="phi0 (512 px, thesis), lite (CPU, table ROI) or tiny (tests)")
+    p.add_argument("--out", required=True, help="run folder: checkpoints, model.pt, history, training curve")
+    p.add_argument("--epochs", type=int, default=40)
+    p.add_argument("--batch", type=int, default=8)
+    p.add_argument("--lr", type=float, default=1e-4)
+    p.add_argument("--patience", type=int, default=3, help="epochs without improvement before lr x0.2")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-pretrained", action="store_true", help="do not seed Lite0 with its ImageNet weights")
+    p.add_argument("--steps-per-epoch", type=int, help="batches an epoch (default: the whole training split)")
+    p.add_argument("--workers", type=int, default=1, help="data-loading processes")
+    p.add_argument("--time-budget-min", type=float, help="stop after this many minutes; re-run to go on")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser(
+        "eval",
+        help="poses: a posenet checkpoint's AP, AD-S, ADD-S, ADD, BOP19 CSV, overlays; "
+        "semantics: slot-state precision/recall over thresholds (CC and AD-S)",
+    )
+    p.add_argument("what", nargs="?", default="poses", choices=["poses", "semantics"])
+    p.add_argument("--data", required=True, help="BOP dataset folder")
+    p.add_argument("--checkpoint", help="model.pt from `teachcell train` (semantics: default the shipped one)")
+    p.add_argument("--perception", default="posenet", help="semantics: posenet or oracle (the dataset's true poses)")
+    p.add_argument("--noise-mm", type=float, default=0.0, help="semantics with oracle: pose noise sigma, mm")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="folder for metrics.json, results.csv and overlays")
+    p.add_argument("--split", default="test")
+    p.add_argument("--limit", type=int, help="at most this many images")
+    p.add_argument("--overlays", type=int, default=8, help="overlay images to write")
+    p.set_defaults(func=cmd_eval)
     return parser
 
 

@@ -17,10 +17,14 @@ import numpy as np
 
 from domains import pose as P
 from perception.aruco import MarkerNotFoundError, check_photo
-from perception.camera import Intrinsics
+from perception.camera import Intrinsics, look_at
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 DISTANCES = {"near": (0.22, 0.34), "far": (0.42, 0.56), "mixed": (0.22, 0.56)}  # m, camera to marker
+# "cell": the cell's own fixed camera, its eye and aim jittered (m), as a person would photograph the table
+# from about where the camera is mounted; the data a net for this cell should be trained on
+CELL_JITTER = (0.04, 0.03)
+CAPTURE_MODES = (*DISTANCES, "cell")
 
 
 class CalibrationError(ValueError):
@@ -117,15 +121,18 @@ def capture(cell, n: int, distance: str = "near", seed: int = 0) -> tuple[list[B
     marker drawn from `DISTANCES[distance]`, elevation 35-75 degrees, any azimuth, aim jittered by a
     few centimetres so the marker is not always at the centre.
     """
-    from perception.camera import look_at
-
-    if distance not in DISTANCES:
-        raise ValueError(f"unknown capture distance {distance!r}; valid: {', '.join(DISTANCES)}")
+    if distance not in CAPTURE_MODES:
+        raise ValueError(f"unknown capture distance {distance!r}; valid: {', '.join(CAPTURE_MODES)}")
     rng = np.random.default_rng(seed)
     marker = cell.marker_pose()[:3, 3]
     m = cell.scene.marker
     usable, skipped = [], []
     for i in range(n):
+        if distance == "cell":
+            eye = np.asarray(cell.scene.camera.eye) + rng.uniform(-CELL_JITTER[0], CELL_JITTER[0], 3)
+            aim = np.asarray(cell.scene.camera.target) + np.r_[rng.uniform(-CELL_JITTER[1], CELL_JITTER[1], 2), 0.0]
+            usable_or_skip(cell, look_at(eye, aim), m, i, usable, skipped)
+            continue
         r = rng.uniform(*DISTANCES[distance])
         elevation = np.radians(rng.uniform(35, 75))
         azimuth = rng.uniform(-np.pi, np.pi)
@@ -133,20 +140,19 @@ def capture(cell, n: int, distance: str = "near", seed: int = 0) -> tuple[list[B
         eye = aim + r * np.array(
             [np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)]
         )
-        camera = look_at(eye, aim)
-        frame = cell.render(camera_pose=camera)
-        try:
-            bg = _usable(frame.rgb, frame.intrinsics, m.id, m.size, f"capture {i}")
-            usable.append(
-                Background(
-                    bg.image,
-                    bg.intrinsics,
-                    bg.table,
-                    bg.source,
-                    bg.marker_error_px,
-                    P.inverse(camera) @ cell.marker_pose(),
-                )
-            )
-        except MarkerNotFoundError as exc:
-            skipped.append((f"capture {i}", str(exc)))
+        usable_or_skip(cell, look_at(eye, aim), m, i, usable, skipped)
     return usable, skipped
+
+
+def usable_or_skip(cell, camera: np.ndarray, marker, i: int, usable: list, skipped: list) -> None:
+    """Photograph the table from `camera`; keep the photo with its marker pose, or list why not."""
+    frame = cell.render(camera_pose=camera)
+    try:
+        bg = _usable(frame.rgb, frame.intrinsics, marker.id, marker.size, f"capture {i}")
+        usable.append(
+            Background(
+                bg.image, bg.intrinsics, bg.table, bg.source, bg.marker_error_px, P.inverse(camera) @ cell.marker_pose()
+            )
+        )
+    except MarkerNotFoundError as exc:
+        skipped.append((f"capture {i}", str(exc)))

@@ -46,9 +46,63 @@ def _tree(name: str) -> cKDTree:
     return cKDTree(_points(name))
 
 
+# Query points of the lookup AD-S. The table is exact in the revolved model, so the sampling left is
+# only in the mean: with 1000 of the 2000 points the result stays within 1 mm of the 2000-point KD-tree
+# AD-S over random poses up to 2 cm and 15 degrees apart (tests/test_scene_manager.py).
+QUERY_POINTS = 1000
+FIELD_STEP = 0.00025  # m: grid of the revolved distance field (bilinear error well under 0.1 mm)
+FIELD_PAD = 0.1  # m around the body; beyond it distances only need to be "far"
+
+
+@cache
+def _field(name: str) -> tuple[np.ndarray, float, float]:
+    """Distance to the nearest model point, tabulated over the (r, z) half-plane of the button's axis.
+
+    Every button is a body of revolution (the arrow's design is printed, not shaped), so the nearest
+    model point to any point lies in that point's own half-plane through the axis: the 3D search
+    becomes a lookup. The table is made once from the model points swung into the half-plane (the
+    model densified by its own symmetry), with a 2D KD-tree."""
+    pts = _points(name)
+    profile = np.column_stack([np.hypot(pts[:, 0], pts[:, 1]), pts[:, 2]])
+    z0 = profile[:, 1].min() - FIELD_PAD
+    r = np.arange(0.0, profile[:, 0].max() + FIELD_PAD, FIELD_STEP)
+    z = np.arange(z0, profile[:, 1].max() + FIELD_PAD, FIELD_STEP)
+    R, Z = np.meshgrid(r, z, indexing="ij")
+    d, _ = cKDTree(profile).query(np.column_stack([R.ravel(), Z.ravel()]))
+    return d.reshape(R.shape), z0, FIELD_STEP
+
+
+def nearest_model_distance(button: str, points: np.ndarray) -> np.ndarray:
+    """(..., 3) points in the button's frame -> distance to its nearest (revolved) model point (m)."""
+    from scipy.ndimage import map_coordinates
+
+    field, z0, step = _field(button)
+    p = np.asarray(points).reshape(-1, 3)
+    i = np.hypot(p[:, 0], p[:, 1]) / step
+    j = (p[:, 2] - z0) / step
+    hi_i, hi_j = field.shape[0] - 1, field.shape[1] - 1
+    ci, cj = np.clip(i, 0, hi_i), np.clip(j, 0, hi_j)
+    d = map_coordinates(field, [ci, cj], order=1, mode="nearest")
+    d = d + np.hypot(i - ci, j - cj) * step  # outside the table: at least this much farther
+    return d.reshape(np.shape(points)[:-1])
+
+
 def ads_distance(button: str, pose: np.ndarray, target: np.ndarray) -> float:
     """Symmetric average distance between the button's model at `pose` and at `target` (m)."""
-    rel = np.linalg.solve(pose, target)  # target expressed in the detected pose's frame
+    return float(ads_distances(button, pose, target[None])[0])
+
+
+def ads_distances(button: str, pose: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """AD-S from the model at `pose` to the model at each of (T, 4, 4) `targets`, in one vector pass."""
+    rel = np.linalg.solve(pose[None], targets)  # each target in the detected pose's frame
+    pts = _points(button)[:QUERY_POINTS]
+    posed = pts @ rel[:, :3, :3].transpose(0, 2, 1) + rel[:, None, :3, 3]
+    return nearest_model_distance(button, posed).mean(axis=1)
+
+
+def ads_distance_kdtree(button: str, pose: np.ndarray, target: np.ndarray) -> float:
+    """The same with a 3D KD-tree over the sampled points: the reference the lookup is tested against."""
+    rel = np.linalg.solve(pose, target)
     pts = _points(button) @ rel[:3, :3].T + rel[:3, 3]
     d, _ = _tree(button).query(pts)
     return float(d.mean())

@@ -77,11 +77,13 @@ def test_threshold_decides():
 
 def test_ads_distance_properties():
     pose = seated("red_button", "board3_slot2")
-    assert ads_distance("red_button", pose, pose) == pytest.approx(0.0, abs=1e-12)
+    # 0 up to the distance table's interpolation between model points (0.25 mm grid): microns
+    assert ads_distance("red_button", pose, pose) == pytest.approx(0.0, abs=5e-5)
     spun = pose @ P.make(rotation=P.rot_z(1.0))
     assert ads_distance("red_button", spun, pose) < 0.001  # symmetric about its axis: spin barely counts
     shifted = P.make((0.004, 0, 0)) @ pose
-    assert 0.002 < ads_distance("red_button", shifted, pose) < 0.0045
+    # points on the flat faces slide onto the other pose's faces: well under the 4 mm, but not zero
+    assert 0.0015 < ads_distance("red_button", shifted, pose) < 0.0045
 
 
 def test_gripper_atoms_come_from_belief_and_finger_width():
@@ -99,3 +101,20 @@ def test_button_on_its_side_or_missing_gets_no_location():
     state = SceneManager(INVENTORY).state(dets(board3=BOARD, red_button=side))
     assert not any("red_button" in a.args for a in state)
     assert not any("arrow_button" in a.args for a in state)  # not detected at all
+
+
+def test_revolved_lookup_ads_agrees_with_the_kdtree_reference():
+    from scipy.spatial.transform import Rotation
+
+    from domains import pose as P
+    from perception.scene import ads_distance, ads_distance_kdtree
+
+    rng = np.random.default_rng(0)
+    diffs = []
+    for k in range(120):
+        T = P.make(rng.normal(0, 0.004 * (1 + k % 4), 3), Rotation.from_rotvec(rng.normal(0, 0.12, 3)).as_matrix())
+        for button in ("red_button", "safety_button"):
+            diffs.append(ads_distance(button, np.eye(4), T) - ads_distance_kdtree(button, np.eye(4), T))
+    assert np.max(np.abs(diffs)) < 1e-3 and abs(np.mean(diffs)) < 3e-4
+    far = P.make((0.5, 0.0, 0.0))  # beyond the table: still far, and growing with distance
+    assert ads_distance("red_button", np.eye(4), far) > 0.45

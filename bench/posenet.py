@@ -1,0 +1,227 @@
+"""posenet benchmark: image -> predicates frames per second per preset, and accuracy on full cell renders
+and on an AR test split, raw network poses beside support-prior poses.
+
+Usage: python bench/posenet.py [--scenes 40] [--workers 1] [--resume] [--checkpoint PATH] [--data DIR]
+       [--ar-images 400] [--fps-frames 30]
+`--scenes` full cell renders (physics-settled random scenes with seeds 5000 + i, never used for training;
+the camera's own sensor noise and blur), scored against simulator truth; each also gives the scene
+manager's predicates against the truth state. `--data` adds the test split of an AR dataset. FPS is
+the plugin end to end (marker, crop, network, decode, prior, scene manager) on this CPU; `phi0` is
+timed with untrained weights (speed only: no phi0 checkpoint is trained on two cores). About 4 min for
+the defaults beside nothing else.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+
+from bench.common import machine, parser, run_scenes, write_json  # noqa: E402
+
+SEED_BASE = 5000
+_PLUGIN = {}
+
+
+def _plugin(checkpoint: str):
+    if checkpoint not in _PLUGIN:
+        import torch
+
+        from perception.posenet.plugin import PosenetPerception
+
+        torch.set_num_threads(1 if _PLUGIN.get("workers", 1) > 1 else torch.get_num_threads())
+        _PLUGIN[checkpoint] = PosenetPerception(checkpoint)
+    return _PLUGIN[checkpoint]
+
+
+def observation(cell):
+    from perception.plugin import Observation
+
+    frame = cell.render()
+    return Observation(
+        inventory=tuple(cell.scene.object_names),
+        image=frame.rgb,
+        intrinsics=cell.scene.camera.intrinsics,
+        camera_pose=cell.camera_pose,
+        joint_angles=cell.arm.q(),
+        finger_width=cell.gripper.width(),
+    )
+
+
+def truth_instances(cell, classes, T_cam_world):
+    from domains.buttons.catalogue import BUTTONS
+    from perception.posenet.data import Instance
+    from perception.visibility import face_visible
+
+    out = []
+    for name in cell.scene.object_names:
+        T = T_cam_world @ cell.pose(name)
+        label = name
+        if name in ("red_button", "arrow_button") and not face_visible(T, BUTTONS[name].face_centre):
+            label = "unknown_button"
+        out.append(Instance(classes.names.index(label), T[:3, :3], T[:3, 3], 1.0))
+    return out
+
+
+def cell_scene(seed: int, checkpoint: str) -> dict:
+    from app.cell import Cell
+    from app.judge import truth_state
+    from app.scene import random_scene
+    from perception.posenet.evaluate import POINTS, Scored, score_image
+    from perception.scene import SceneManager
+
+    plugin = _plugin(checkpoint)
+    classes = plugin.predictor.classes
+    with Cell(random_scene(SEED_BASE + seed)) as cell:
+        obs = observation(cell)
+        t0 = time.perf_counter()
+        dets = plugin.perceive(obs)
+        state = SceneManager(obs.inventory).state(dets, None, obs.finger_width)
+        seconds = time.perf_counter() - t0
+        truth = truth_state(cell)
+        T_cam_world = np.linalg.inv(cell.camera_pose)
+        f = Scored(
+            obs.image,
+            obs.intrinsics.K,
+            plugin.last["marker_camera"],
+            truth_instances(cell, classes, T_cam_world),
+            seed,
+            0,
+        )
+        scored = score_image(plugin.predictor, f, classes.points(POINTS, seed=1).astype(float))
+        marker_truth = T_cam_world @ cell.marker_pose()
+        marker_err_mm = float(np.linalg.norm(marker_truth[:3, 3] - plugin.last["marker_camera"][:3, 3]) * 1000)
+    slot_atoms = lambda s: {str(a) for a in s if a.predicate in ("is_button_in_slot", "is_slot_empty")}  # noqa: E731
+    p, t = slot_atoms(state), slot_atoms(truth)
+    return {
+        "seed": seed,
+        "rows": scored["rows"],
+        "state_exact": p == t,
+        "slot_atoms": {"tp": len(p & t), "fp": len(p - t), "fn": len(t - p)},
+        "perceive_s": seconds,
+        "marker_error_mm": marker_err_mm,
+        "ambiguous": sum(1 for d in dets if d.name is None),
+    }
+
+
+def fps(checkpoint: str, frames: int) -> dict:
+    """End-to-end plugin rate on one cell scene (image in memory -> predicates)."""
+    from app.cell import Cell
+    from app.scene import random_scene
+    from perception.scene import SceneManager
+
+    plugin = _plugin(checkpoint)
+    with Cell(random_scene(SEED_BASE)) as cell:
+        obs = observation(cell)
+    manager = SceneManager(obs.inventory)
+    for _ in range(3):
+        manager.state(plugin.perceive(obs))
+    times, network = [], []
+    for _ in range(frames):
+        t0 = time.perf_counter()
+        manager.state(plugin.perceive(obs))
+        times.append(time.perf_counter() - t0)
+        network.append(plugin.last["timing"]["network_s"])
+    return {
+        "fps": 1.0 / float(np.median(times)),
+        "median_ms": float(np.median(times) * 1000),
+        "network_ms": float(np.median(network) * 1000),
+        "frames": frames,
+    }
+
+
+def untrained_checkpoint(preset_name: str, like: str, folder: Path) -> str:
+    import torch
+
+    from perception.posenet.model import PoseNet
+    from perception.posenet.presets import preset
+    from perception.posenet.train import export
+
+    cfg = torch.load(like, map_location="cpu", weights_only=True)["config"]
+    p = preset(preset_name)
+    model = PoseNet(p, len(cfg["classes"]["names"]), load_pretrained=False)
+    path = folder / f"untrained_{preset_name}.pt"
+    roi = cfg["roi_box"] if p.roi else None
+    export(model.state_dict(), {**cfg, "preset": p.to_dict(), "roi_box": roi, "untrained": True}, path)
+    return str(path)
+
+
+class Work:
+    def __init__(self, checkpoint: str):
+        self.checkpoint = checkpoint
+
+    def __call__(self, seed: int) -> dict:
+        return cell_scene(seed, self.checkpoint)
+
+
+def main() -> None:
+    p = parser(__doc__.splitlines()[0], scenes=40)
+    p.add_argument("--checkpoint", help="posenet checkpoint (default: the shipped one)")
+    p.add_argument("--data", type=Path, help="AR dataset whose test split is scored too")
+    p.add_argument("--ar-images", type=int, default=400)
+    p.add_argument("--fps-frames", type=int, default=30)
+    args = p.parse_args()
+    from perception.posenet.evaluate import _clean, _scores, _summary, evaluate
+    from perception.posenet.plugin import default_checkpoint
+
+    checkpoint = str(args.checkpoint or default_checkpoint() or "")
+    if not checkpoint:
+        raise SystemExit("bench/posenet.py: no checkpoint shipped; pass --checkpoint PATH")
+    _PLUGIN["workers"] = args.workers
+    result: dict = {"benchmark": "posenet", "checkpoint": checkpoint, "machine": machine()}
+    report = Path(checkpoint).with_suffix(".report.json")
+    if report.exists():
+        import json
+
+        result["training"] = json.loads(report.read_text()).get("training")
+    with tempfile.TemporaryDirectory() as tmp:
+        result["fps"] = {
+            "lite": fps(checkpoint, args.fps_frames),
+            "phi0 (untrained, speed only)": fps(untrained_checkpoint("phi0", checkpoint, Path(tmp)), args.fps_frames),
+        }
+        print("fps:", {k: round(v["fps"], 1) for k, v in result["fps"].items()})
+        recs = run_scenes("posenet", Work(checkpoint), range(args.scenes), args.workers, args.resume, args.out)
+        plugin = _plugin(checkpoint)
+        classes = plugin.predictor.classes
+        rows = [r for rec in recs for r in rec["rows"]]
+        per_class = _scores(rows, list(classes.names), classes.diameters, classes.symmetric)
+        atoms = {k: sum(r["slot_atoms"][k] for r in recs) for k in ("tp", "fp", "fn")}
+        prec = atoms["tp"] / max(1, atoms["tp"] + atoms["fp"])
+        rec_ = atoms["tp"] / max(1, atoms["tp"] + atoms["fn"])
+        result["cell_scenes"] = {
+            "N": len(recs),
+            "seeds": f"{SEED_BASE}..{SEED_BASE + args.scenes - 1}",
+            "raw": _summary(per_class, "raw"),
+            "prior": _summary(per_class, "prior"),
+            "slot_state_exact": sum(r["state_exact"] for r in recs) / max(1, len(recs)),
+            "slot_atoms": atoms | {"precision": prec, "recall": rec_, "f1": 2 * prec * rec_ / max(1e-9, prec + rec_)},
+            "marker_error_mm_mean": float(np.mean([r["marker_error_mm"] for r in recs])) if recs else None,
+            "ambiguous_detections": sum(r["ambiguous"] for r in recs),
+        }
+        if args.data:
+            m = evaluate(args.data, Path(checkpoint), Path(tmp) / "ar", limit=args.ar_images, overlays=0)
+            result["ar_test"] = {"data": str(args.data), "images": m["images"], "raw": m["raw"], "prior": m["prior"]}
+    result["config"] = {
+        "scenes": args.scenes,
+        "workers": args.workers,
+        "fps_frames": args.fps_frames,
+        "ar_images": args.ar_images if args.data else 0,
+    }
+    write_json(args.out / "posenet.json", _clean(result))
+    for where in ("cell_scenes", "ar_test"):
+        if where in result:
+            for key in ("raw", "prior"):
+                a = result[where][key]["average"]
+                print(
+                    f"{where} {key}: AP {a['ap']:.3f}  AD-S {a['ads_mm']:.2f} mm  ADD-S {100 * a['adds_correct']:.1f} %"
+                )
+    print(f"slot atoms F1 {result['cell_scenes']['slot_atoms']['f1']:.3f}; wrote {args.out / 'posenet.json'}")
+
+
+if __name__ == "__main__":
+    main()

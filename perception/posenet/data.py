@@ -1,0 +1,269 @@
+"""Reading a BOP dataset written by `teachcell dataset generate` into training samples.
+
+Classes are the dataset's own object ids in order (from `models/models_info.json`); symmetric
+classes (any BOP symmetry entry) are trained with the nearest-point loss. The region of interest is
+the dataset's placement box (from `dataset.json`) in the table frame, with room for the objects'
+height; scene_camera.json carries the camera-to-table transform each background's marker gave.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from perception import bop
+from perception.posenet.geometry import Warp, colour_augment, frame_warp, project, roi_warp
+from perception.posenet.presets import Preset
+
+ROI_PAD = 0.03  # m around the placement box: objects overhang their centre's box
+ROI_HEIGHT = 0.07  # m above the table: the tallest part (safety button standing on a slot) is lower
+MIN_VISIBLE = 0.15
+# The scale augmentation moves only the object's centre in depth (t_z / s), a rigid stand-in for the
+# image zoom: a point dz off the centre's depth and u pixels off the principal point lands off by about
+# u (s - 1) dz / z. At EfficientPose's 0.7-1.3 that is 3-4 input pixels for a part at the edge of this
+# camera's view (measured against the warped masks in tests/test_posenet.py); 0.85-1.15 halves it.
+# The region-of-interest crop already takes out the camera's distance, so little range is lost.
+SCALE_RANGE = (0.85, 1.15)  # objects less visible than this are not trained on
+MEAN = np.array([0.485, 0.456, 0.406], np.float32) * 255
+STD = np.array([0.229, 0.224, 0.225], np.float32) * 255
+
+
+class DatasetError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class ClassInfo:
+    """What the network's classes are: names, BOP ids, diameters (m), symmetry, model points (m)."""
+
+    names: tuple[str, ...]
+    obj_ids: tuple[int, ...]
+    diameters: tuple[float, ...]
+    symmetric: tuple[bool, ...]
+
+    def to_dict(self) -> dict:
+        return {
+            "names": list(self.names),
+            "obj_ids": list(self.obj_ids),
+            "diameters": list(self.diameters),
+            "symmetric": list(self.symmetric),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ClassInfo:
+        return cls(tuple(d["names"]), tuple(d["obj_ids"]), tuple(d["diameters"]), tuple(d["symmetric"]))
+
+    def points(self, n: int, seed: int = 0) -> np.ndarray:
+        """(C, n, 3) model points per class (m), from the catalogue models the dataset was made from."""
+        out = []
+        for name in self.names:
+            mesh = bop.model_mesh(name)
+            pts, _ = __import__("trimesh").sample.sample_surface(mesh, n, seed=seed)
+            out.append(np.asarray(pts, np.float32))
+        return np.stack(out)
+
+
+def class_info(root: Path) -> ClassInfo:
+    info_file = Path(root) / "models" / "models_info.json"
+    if not info_file.exists():
+        raise DatasetError(
+            f"{root}: no models/models_info.json; is this a BOP dataset from `teachcell dataset generate`?"
+        )
+    info = json.loads(info_file.read_text())
+    names_of = {v: k for k, v in bop.OBJ_IDS.items()}
+    ids = sorted(int(k) for k in info)
+    unknown = [i for i in ids if i not in names_of]
+    if unknown:
+        raise DatasetError(f"{root}: object ids {unknown} are not in teachcell's catalogue (known: {sorted(names_of)})")
+    return ClassInfo(
+        tuple(names_of[i] for i in ids),
+        tuple(ids),
+        tuple(info[str(i)]["diameter"] / 1000.0 for i in ids),
+        tuple(bool(info[str(i)].get("symmetries_discrete") or info[str(i)].get("symmetries_continuous")) for i in ids),
+    )
+
+
+def roi_box(root: Path) -> tuple:
+    """The table-frame box objects were placed in, padded: ((x0, x1), (y0, y1), (z0, z1)) in m."""
+    meta = json.loads((Path(root) / "dataset.json").read_text())
+    pl = meta["config"]["placement"]
+    return (
+        (pl["x"][0] - ROI_PAD, pl["x"][1] + ROI_PAD),
+        (pl["y"][0] - ROI_PAD, pl["y"][1] + ROI_PAD),
+        (0.0, ROI_HEIGHT),
+    )
+
+
+@dataclass
+class Instance:
+    cls: int
+    R: np.ndarray
+    t: np.ndarray  # m
+    visible: float
+
+
+@dataclass
+class Frame:
+    rgb_path: Path
+    K: np.ndarray
+    T_cam_table: np.ndarray | None
+    instances: list[Instance]
+    scene: int
+    im: int
+
+
+def read_split(root: Path, split: str, classes: ClassInfo) -> list[Frame]:
+    root = Path(root)
+    folder = root / split
+    if not folder.is_dir():
+        raise DatasetError(
+            f"{root}: no {split}/ split (found: {', '.join(sorted(p.name for p in root.iterdir() if p.is_dir()))})"
+        )
+    index = {oid: i for i, oid in enumerate(classes.obj_ids)}
+    frames = []
+    for scene_dir in sorted(p for p in folder.iterdir() if p.is_dir()):
+        cams, gts, infos = bop.read_scene(scene_dir)
+        for im, cam in sorted(cams.items(), key=lambda kv: int(kv[0])):
+            T = None
+            if "cam_R_w2c" in cam:
+                T = np.eye(4)
+                T[:3, :3] = np.reshape(cam["cam_R_w2c"], (3, 3))
+                T[:3, 3] = np.asarray(cam["cam_t_w2c"]) / 1000.0
+            inst = [
+                Instance(
+                    index[g["obj_id"]],
+                    np.reshape(g["cam_R_m2c"], (3, 3)),
+                    np.asarray(g["cam_t_m2c"]) / 1000.0,
+                    float(info.get("visib_fract", 1.0)),
+                )
+                for g, info in zip(gts.get(im, []), infos.get(im, []), strict=True)
+            ]
+            frames.append(
+                Frame(
+                    scene_dir / "rgb" / f"{int(im):06d}.jpg",
+                    np.reshape(cam["cam_K"], (3, 3)),
+                    T,
+                    inst,
+                    int(scene_dir.name),
+                    int(im),
+                )
+            )
+    return frames
+
+
+def warp_for(frame_K, T_cam_table, image_hw, preset: Preset, box, rng: np.random.Generator | None) -> Warp:
+    rot, scale, jitter = 0.0, 1.0, None
+    if rng is not None:
+        rot = float(rng.uniform(-np.pi, np.pi)) if rng.random() < 0.5 else 0.0
+        scale = float(rng.uniform(*SCALE_RANGE))
+        jitter = rng.uniform([-0.05, -0.05, -0.1], [0.05, 0.05, 0.1])
+    if preset.roi:
+        if T_cam_table is None:
+            raise DatasetError(
+                "the roi preset needs each image's camera-to-table transform (cam_R_w2c in scene_camera)"
+            )
+        return roi_warp(frame_K, T_cam_table, box, preset.input_hw, rot, scale, jitter)
+    return frame_warp(frame_K, image_hw, preset.input_hw, rot, scale)
+
+
+def to_tensor_layout(image_rgb: np.ndarray) -> np.ndarray:
+    return ((image_rgb.astype(np.float32) - MEAN) / STD).transpose(2, 0, 1)
+
+
+class PoseDataset:
+    """Samples for torch's DataLoader: normalised image, K', and per object class, R, t, box."""
+
+    def __init__(
+        self,
+        root,
+        split: str,
+        preset: Preset,
+        classes: ClassInfo,
+        augment: bool,
+        seed: int = 0,
+        box: tuple | None = None,
+    ):
+        self.frames = read_split(root, split, classes)
+        if not self.frames:
+            raise DatasetError(f"{root}/{split}: no images")
+        self.preset, self.classes, self.augment, self.seed = preset, classes, augment, seed
+        self.box = box if box is not None else (roi_box(root) if preset.roi else None)
+        self.hull = [np.asarray(bop.model_mesh(n).convex_hull.vertices, float) for n in classes.names]
+        self.epoch = 0
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def sample(self, i: int) -> dict:
+        f = self.frames[i]
+        bgr = cv2.imread(str(f.rgb_path), cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise DatasetError(f"cannot read {f.rgb_path}")
+        rng = np.random.default_rng([self.seed, self.epoch, i]) if self.augment else None
+        warp = warp_for(f.K, f.T_cam_table, bgr.shape[:2], self.preset, self.box, rng)
+        img = cv2.cvtColor(warp.image(bgr, self.preset.input_hw), cv2.COLOR_BGR2RGB)
+        if rng is not None:
+            img = colour_augment(img, rng)
+        K2 = warp.K(f.K)
+        H, W = self.preset.input_hw
+        cls, Rs, ts, boxes = [], [], [], []
+        for inst in f.instances:
+            if inst.visible < MIN_VISIBLE:
+                continue
+            R, t = warp.pose(inst.R, inst.t)
+            if t[2] <= 0.05:
+                continue
+            px = project(K2, np.r_[np.c_[R, t], [[0, 0, 0, 1]]], self.hull[inst.cls])
+            x0, y0 = px.min(0)
+            x1, y1 = px.max(0)
+            cx, cy = (K2[0, 0] * t[0] / t[2] + K2[0, 2], K2[1, 1] * t[1] / t[2] + K2[1, 2])
+            clipped = (min(x1, W) - max(x0, 0)) * (min(y1, H) - max(y0, 0))
+            if not (0 <= cx < W and 0 <= cy < H) or clipped < 0.5 * (x1 - x0) * (y1 - y0):
+                continue
+            cls.append(inst.cls)
+            Rs.append(R)
+            ts.append(t)
+            boxes.append([max(x0, 0), max(y0, 0), min(x1, W), min(y1, H)])
+        return {
+            "image": to_tensor_layout(img),
+            "K": K2.astype(np.float32),
+            "cls": np.asarray(cls, np.int64),
+            "R": np.asarray(Rs, np.float32).reshape(-1, 3, 3),
+            "t": np.asarray(ts, np.float32).reshape(-1, 3),
+            "boxes": np.asarray(boxes, np.float32).reshape(-1, 4),
+            "index": i,
+        }
+
+    def __getitem__(self, i: int) -> dict:
+        return self.sample(i)
+
+
+def collate(samples: list[dict]) -> dict:
+    import torch
+
+    n = max(1, max(len(s["cls"]) for s in samples))
+    B = len(samples)
+    out = {
+        "image": torch.from_numpy(np.stack([s["image"] for s in samples])),
+        "K": torch.from_numpy(np.stack([s["K"] for s in samples])),
+        "cls": torch.full((B, n), -1, dtype=torch.long),
+        "R": torch.zeros(B, n, 3, 3),
+        "t": torch.zeros(B, n, 3),
+        "boxes": torch.zeros(B, n, 4),
+        "index": torch.tensor([s["index"] for s in samples]),
+    }
+    for b, s in enumerate(samples):
+        g = len(s["cls"])
+        if g:
+            out["cls"][b, :g] = torch.from_numpy(s["cls"])
+            out["R"][b, :g] = torch.from_numpy(s["R"])
+            out["t"][b, :g] = torch.from_numpy(s["t"])
+            out["boxes"][b, :g] = torch.from_numpy(s["boxes"])
+    return out

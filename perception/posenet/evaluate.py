@@ -1,0 +1,240 @@
+"""`teachcell eval`: a checkpoint on a BOP split, scored as the thesis's tables.
+
+Per class: AP of 2D boxes (IoU >= 0.5); AD-S in mm over the detected instances; ADD-S accuracy
+(correct below 10 % of the diameter, a missed instance counts as wrong); ADD accuracy for the
+asymmetric ones. Everything twice: the network's raw poses and after the support prior (the table
+from the marker), side by side. Writes `metrics.json`, a BOP19 `results.csv` (prior poses) and
+overlay images with predicted (red) and true (green) 3D boxes.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from perception import bop
+from perception.metrics import add, adi, average_precision, iou
+from perception.posenet.data import MIN_VISIBLE, read_split
+from perception.posenet.plugin import prior_poses
+from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
+
+POINTS = 1000
+
+
+def _scores(rows: list[dict], classes, diameters, symmetric) -> dict:
+    """rows: one per ground-truth instance or unmatched prediction -> per-class metrics."""
+    out = {}
+    for c, name in enumerate(classes):
+        truth = [r for r in rows if r["gt_cls"] == c]
+        preds = [r for r in rows if r["pred_cls"] == c]
+        ap = average_precision([r["score"] for r in preds], [r["gt_cls"] == c for r in preds], len(truth))
+        matched = [r for r in truth if r["pred_cls"] == c]
+        m = {"n": len(truth), "detected": len(matched), "ap": ap}
+        for key in ("raw", "prior"):
+            ds = [r[f"adi_{key}"] for r in matched]
+            m[f"ads_mm_{key}"] = float(np.mean(ds) * 1000) if ds else float("nan")
+            m[f"adds_correct_{key}"] = sum(d < 0.1 * diameters[c] for d in ds) / len(truth) if truth else float("nan")
+            if not symmetric[c]:
+                da = [r[f"add_{key}"] for r in matched]
+                m[f"add_correct_{key}"] = (
+                    sum(d < 0.1 * diameters[c] for d in da) / len(truth) if truth else float("nan")
+                )
+        out[name] = m
+    return out
+
+
+def _summary(per_class: dict, key: str) -> dict:
+    """The thesis's table row: AP, AD-S, ADD-S (and ADD where defined) per class, for raw or prior."""
+    rows = {}
+    for name, m in per_class.items():
+        rows[name] = {
+            "ap": m["ap"],
+            "ads_mm": m[f"ads_mm_{key}"],
+            "adds_correct": m[f"adds_correct_{key}"],
+            "add_correct": m.get(f"add_correct_{key}"),
+            "n": m["n"],
+        }
+    valid = [r for r in rows.values() if r["n"]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a class never detected has no AD-S: nan, skipped
+        avg = {
+            k: float(np.nanmean([r[k] for r in valid])) if valid else float("nan")
+            for k in ("ap", "ads_mm", "adds_correct")
+        }
+    return {"per_class": rows, "average": avg}
+
+
+def evaluate(
+    data: Path,
+    checkpoint: Path,
+    out: Path,
+    split: str = "test",
+    limit: int | None = None,
+    overlays: int = 8,
+    predictor: Predictor | None = None,
+) -> dict:
+    """Score a checkpoint on a BOP split of `data` (see the module doc)."""
+    predictor = predictor or Predictor(checkpoint)
+    frames = read_split(data, split, predictor.classes)
+    if limit:
+        frames = frames[:limit]
+
+    def images():
+        for f in frames:
+            rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+            yield Scored(rgb, f.K, f.T_cam_table, f.instances, f.scene, f.im)
+
+    metrics = evaluate_images(predictor, images(), Path(out), overlays, split, total=len(frames))
+    metrics.update({"data": str(data), "split": split, "checkpoint": str(checkpoint)})
+    bop.atomic_write_json(Path(out) / "metrics.json", _clean(metrics))
+    return metrics
+
+
+@dataclass
+class Scored:
+    """One image to score: what the network is given, and the truth (camera-frame instances)."""
+
+    rgb: np.ndarray
+    K: np.ndarray
+    T_cam_table: np.ndarray | None
+    instances: list
+    scene: int
+    im: int
+
+
+def evaluate_images(
+    predictor: Predictor,
+    images: Iterable[Scored],
+    out: Path,
+    overlays: int = 8,
+    tag: str = "test",
+    total: int | None = None,
+) -> dict:
+    """Score any stream of images with their truth (a BOP split, or full cell renders)."""
+    classes = predictor.classes
+    names = list(classes.names)
+    points = classes.points(POINTS, seed=1).astype(float)
+    sizes = model_sizes(names)
+    out = Path(out)
+    (out / "overlays").mkdir(parents=True, exist_ok=True)
+    rows, csv, times = [], ["scene_id,im_id,obj_id,score,R,t,time"], []
+    n_images = 0
+    for n_img, f in enumerate(tqdm(images, desc=f"eval {tag}", total=total, mininterval=2.0)):
+        n_images += 1
+        scored = score_image(predictor, f, points)
+        rows.extend(scored["rows"])
+        csv.extend(scored["csv"])
+        times.append(scored["network_s"])
+        if n_img < overlays:
+            truth = [(names[g.cls], _T(g.R, g.t)) for g in f.instances]
+            shown = [
+                PoseDetection(d.label, d.score, d.box, T[:3, :3], T[:3, 3])
+                for d, T in zip(scored["detections"], scored["prior"], strict=True)
+            ]
+            img = draw_detections(f.rgb, f.K, shown, sizes, truth=truth)
+            cv2.imwrite(
+                str(out / "overlays" / f"{tag}_{f.scene:06d}_{f.im:06d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+            )
+    per_class = _scores(rows, names, classes.diameters, classes.symmetric)
+    metrics = {
+        "images": n_images,
+        "preset": predictor.preset.name,
+        "raw": _summary(per_class, "raw"),
+        "prior": _summary(per_class, "prior"),
+        "network_ms_mean": float(np.mean(times) * 1000) if times else float("nan"),
+    }
+    metrics["per_class"] = metrics["prior"]["per_class"]
+    metrics["average"] = metrics["prior"]["average"]
+    bop.atomic_write_bytes(out / "results.csv", ("\n".join(csv) + "\n").encode())
+    return _clean(metrics)
+
+
+def score_image(predictor: Predictor, f: Scored, points: np.ndarray) -> dict:
+    """One image: predictions (raw and with the support prior) matched to its truth -> metric rows."""
+    names = list(predictor.classes.names)
+    classes = predictor.classes
+    rows, csv = [], []
+    t0 = time.perf_counter()
+    dets, timing = predictor.predict(f.rgb, f.K, f.T_cam_table)
+    T_table_cam = np.linalg.inv(f.T_cam_table) if f.T_cam_table is not None else None
+    if T_table_cam is not None:
+        prior = prior_poses(
+            [d.label for d in dets], [d.score for d in dets], [T_table_cam @ d.T for d in dets], T_table_cam
+        )
+        prior = [f.T_cam_table @ T for T in prior]
+    else:
+        prior = [d.T for d in dets]
+    elapsed = time.perf_counter() - t0
+    gts = list(f.instances)
+    gt_boxes = []
+    for g in gts:  # the full box of the true pose: as the network was trained
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = g.R, g.t
+        px = _project_hull(names[g.cls], T, f.K)
+        gt_boxes.append([*px.min(0), *px.max(0)])
+    gt_boxes = np.asarray(gt_boxes).reshape(-1, 4)
+    taken = np.zeros(len(gts), bool)
+    order = np.argsort([-d.score for d in dets], kind="stable")
+    ious = iou(np.array([d.box for d in dets]).reshape(-1, 4), gt_boxes) if dets and gts else None
+    gt_rows = [{"gt_cls": g.cls, "pred_cls": -1, "score": 0.0, "ignored": g.visible < MIN_VISIBLE} for g in gts]
+    for i in order:
+        d = dets[i]
+        c = names.index(d.label)
+        j = -1
+        if ious is not None:
+            cand = np.where(~taken & (np.array([g.cls for g in gts]) == c), ious[i], -1.0)
+            j = int(np.argmax(cand)) if cand.max() >= 0.5 else -1
+        if j >= 0:
+            taken[j] = True
+            g = gts[j]
+            r = gt_rows[j]
+            r.update(pred_cls=c, score=d.score)
+            for key, T in (("raw", d.T), ("prior", prior[i])):
+                r[f"adi_{key}"] = adi(points[c], T[:3, :3], T[:3, 3], g.R, g.t)
+                r[f"add_{key}"] = add(points[c], T[:3, :3], T[:3, 3], g.R, g.t)
+        else:
+            rows.append({"gt_cls": -1, "pred_cls": c, "score": d.score, "ignored": False})
+        T = prior[i]
+        csv.append(
+            f"{f.scene},{f.im},{classes.obj_ids[c]},{d.score:.4f},"
+            f"{' '.join(f'{v:.6f}' for v in T[:3, :3].ravel())},"
+            f"{' '.join(f'{v:.3f}' for v in T[:3, 3] * 1000)},{elapsed:.4f}"
+        )
+    rows.extend(r for r in gt_rows if not r["ignored"] or r["pred_cls"] >= 0)
+    return {"rows": rows, "csv": csv, "detections": dets, "prior": prior, "network_s": timing["network_s"]}
+
+
+def _T(R, t) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return T
+
+
+_HULLS: dict = {}
+
+
+def _project_hull(name: str, T: np.ndarray, K: np.ndarray) -> np.ndarray:
+    from perception.posenet.geometry import project
+
+    if name not in _HULLS:
+        _HULLS[name] = np.asarray(bop.model_mesh(name).convex_hull.vertices, float)
+    return project(K, T, _HULLS[name])
+
+
+def _clean(x):
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    if isinstance(x, np.floating | np.integer):
+        return _clean(x.item())
+    return x

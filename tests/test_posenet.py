@@ -1,0 +1,274 @@
+"""posenet: metrics on hand-made cases, the 6DoF augmentation against masks, a tiny preset that
+learns, resumable training, checkpoints that load with weights_only, evaluation files, the plugin."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch", reason="posenet extra not installed")
+
+from app.cell import Cell  # noqa: E402
+from app.cli import main  # noqa: E402
+from app.scene import SceneSpec  # noqa: E402
+from domains import pose as P  # noqa: E402
+from perception import bop  # noqa: E402
+from perception.backgrounds import capture  # noqa: E402
+from perception.dataset import DatasetConfig, generate  # noqa: E402
+from perception.metrics import add, adi, average_precision, match_detections  # noqa: E402
+from perception.placement import PlacementConfig  # noqa: E402
+from perception.posenet.data import SCALE_RANGE, PoseDataset, class_info, collate, read_split  # noqa: E402
+from perception.posenet.geometry import Warp, project, roi_warp  # noqa: E402
+from perception.posenet.loss import posenet_loss  # noqa: E402
+from perception.posenet.model import PoseNet  # noqa: E402
+from perception.posenet.presets import PRESETS  # noqa: E402
+from perception.posenet.train import TrainConfig, train  # noqa: E402
+
+CELL_REGION = PlacementConfig(x=(0.05, 0.31), y=(0.09, 0.57))
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    with Cell(SceneSpec(seed=0, placements=())) as cell:
+        backgrounds, skipped = capture(cell, 4, "cell", seed=3)
+    assert not skipped
+    out = tmp_path_factory.mktemp("posenet_ds")
+    generate(out, backgrounds, DatasetConfig(n=12, seed=5, placement=CELL_REGION))
+    return out
+
+
+@pytest.fixture(scope="module")
+def run(data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("posenet_run")
+    cfg = TrainConfig(
+        data=str(data), preset="tiny", epochs=2, batch=2, steps_per_epoch=3, workers=0, pretrained=False, val_images=2
+    )
+    result = train(cfg, out, log=lambda *_: None)
+    return out, cfg, result
+
+
+def test_symmetric_object_turned_by_its_symmetry_scores_zero_and_a_shift_scores_its_size():
+    pts = np.asarray(bop.model_mesh("board3").vertices)
+    turned = P.rot_z(np.pi)  # the board's 180-degree symmetry
+    assert adi(pts, turned, np.zeros(3), np.eye(3), np.zeros(3)) < 1e-5  # 0.01 mm: the hole polygons' vertices
+    assert add(pts, turned, np.zeros(3), np.eye(3), np.zeros(3)) > 0.03  # ADD does see the turn
+    corners = np.array([[x, y, z] for x in (-0.05, 0.05) for y in (-0.02, 0.02) for z in (0.0, 0.03)])
+    shift = np.array([0.001, 0.0, 0.0])
+    assert adi(corners, np.eye(3), shift, np.eye(3), np.zeros(3)) == pytest.approx(0.001)
+    assert add(corners, np.eye(3), shift, np.eye(3), np.zeros(3)) == pytest.approx(0.001)
+
+
+def test_average_precision_and_greedy_matching_on_hand_made_boxes():
+    gt = np.array([[0, 0, 10, 10], [20, 20, 30, 30]])
+    pred = np.array([[0, 0, 10, 10], [50, 50, 60, 60], [21, 21, 30, 30]])
+    taken = match_detections(pred, np.array([0.9, 0.8, 0.7]), gt)
+    assert taken == [0, -1, 1]
+    # ranked: TP, FP, TP with 2 truths -> envelope 1.0 up to recall 0.5, then 2/3 up to 1.0
+    assert average_precision([0.9, 0.8, 0.7], [True, False, True], 2) == pytest.approx(0.5 + 0.5 * 2 / 3)
+    assert average_precision([], [], 3) == 0.0
+
+
+def test_6dof_augmentation_keeps_model_points_in_the_warped_mask(data):
+    classes = class_info(data)
+    frames = read_split(data, "train", classes)
+    rng = np.random.default_rng(0)
+    checked = 0
+    for f in frames[:4]:
+        scene = f.rgb_path.parent.parent
+        warp = roi_warp(
+            f.K,
+            f.T_cam_table,
+            ((0.0, 0.36), (0.06, 0.6), (0, 0.07)),
+            (256, 384),
+            rot=float(rng.uniform(-3, 3)),
+            scale=float(rng.uniform(*SCALE_RANGE)),
+        )
+        K2 = warp.K(f.K)
+        for g, inst in enumerate(f.instances):
+            if inst.visible < 0.9:
+                continue
+            mask = cv2.imread(str(scene / "mask" / f"{f.im:06d}_{g:06d}.png"), cv2.IMREAD_GRAYSCALE)
+            # one input pixel of tolerance: the warp halves the image, so a 12-px button's rim is a pixel
+            warped = cv2.dilate(warp.image(mask, (256, 384)), np.ones((3, 3), np.uint8)) > 0
+            R, t = warp.pose(inst.R, inst.t)
+            pts = np.asarray(bop.model_mesh(classes.names[inst.cls]).sample(300, seed=1))
+            uv = np.round(project(K2, np.r_[np.c_[R, t], [[0, 0, 0, 1]]], pts)).astype(int)
+            ok = (uv[:, 0] >= 0) & (uv[:, 0] < 384) & (uv[:, 1] >= 0) & (uv[:, 1] < 256)
+            if ok.mean() < 0.99:
+                continue
+            assert warped[uv[:, 1], uv[:, 0]].mean() > 0.98, (f.rgb_path, g)
+            back_R, back_t = warp.unpose(R, t)
+            assert np.allclose(back_R, inst.R) and np.allclose(back_t, inst.t)
+            checked += 1
+    assert checked >= 6
+
+
+def test_tiny_preset_loss_falls_on_a_batch(data):
+    torch.manual_seed(0)
+    classes = class_info(data)
+    preset = PRESETS["tiny"]
+    ds = PoseDataset(data, "train", preset, classes, augment=False)
+    batch = collate([ds[0], ds[1]])
+    model = PoseNet(preset, len(classes.names), load_pretrained=False)
+    points = torch.from_numpy(classes.points(preset.model_points))
+    sym = torch.tensor(classes.symmetric)
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    losses, point_mm = [], []
+    for _ in range(20):
+        parts = posenet_loss(model(batch["image"]), batch, model.anchors, model.strides, points, sym)
+        opt.zero_grad()
+        parts["loss"].backward()
+        opt.step()
+        losses.append(parts["loss"].item())
+        point_mm.append(parts["transformation_mm"])
+    assert parts["positives"] > 0
+    assert losses[-1] < 0.4 * losses[0], losses
+    assert point_mm[-1] < 0.3 * point_mm[0], point_mm  # the pose heads learn, not just the classifier
+
+
+def test_training_writes_checkpoints_that_load_weights_only_and_resumes(run, tmp_path):
+    out, cfg, result = run
+    assert result["finished"] and result["epochs_done"] == 2
+    for name in ("model.pt", "last.pt", "history.json", "training_curve.png"):
+        assert (out / name).exists(), name
+    ckpt = torch.load(out / "model.pt", weights_only=True)
+    assert ckpt["config"]["preset"]["name"] == "tiny" and all(
+        v.dtype == torch.float16 for v in ckpt["model"].values() if v.is_floating_point()
+    )
+    assert len(json.loads((out / "history.json").read_text())) == 2
+    # a run stopped by its time budget mid-epoch goes on from there when re-run
+    stop = TrainConfig(**{**cfg.__dict__, "time_budget_s": 1e-9})
+    part = train(stop, tmp_path / "r", log=lambda *_: None)
+    assert not part["finished"] and torch.load(tmp_path / "r" / "last.pt", weights_only=True)["state"]["batch"] == 1
+    rest = train(cfg, tmp_path / "r", log=lambda *_: None)
+    assert rest["finished"] and rest["epochs_done"] == 2
+    with pytest.raises(ValueError, match="other settings"):
+        train(TrainConfig(**{**cfg.__dict__, "lr": 1e-3}), tmp_path / "r", log=lambda *_: None)
+
+
+def test_eval_writes_metrics_csv_and_overlays(run, data, tmp_path, capsys):
+    out, _, _ = run
+    assert (
+        main(
+            [
+                "eval",
+                "--data",
+                str(data),
+                "--checkpoint",
+                str(out / "model.pt"),
+                "--out",
+                str(tmp_path),
+                "--overlays",
+                "2",
+            ]
+        )
+        == 0
+    )
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert set(metrics["raw"]["per_class"]) == set(class_info(data).names)
+    assert metrics["images"] == len(read_split(data, "test", class_info(data)))
+    assert (tmp_path / "results.csv").read_text().startswith("scene_id,im_id,obj_id,score,R,t,time")
+    assert len(list((tmp_path / "overlays").glob("*.png"))) == 2
+    assert "average: AP" in capsys.readouterr().out
+
+
+def test_train_refuses_a_folder_that_is_not_a_dataset(tmp_path, capsys):
+    assert main(["train", "--data", str(tmp_path), "--preset", "tiny", "--out", str(tmp_path / "o")]) == 2
+    assert "models_info.json" in capsys.readouterr().err
+
+
+def test_warp_inverse_maps_input_pixels_back():
+    K = np.array([[600.0, 0, 640], [0, 600, 360], [0, 0, 1]])
+    w = Warp(np.array([[0.5, 0, -10], [0, 0.5, -5], [0, 0, 1]]), rot=0.3, scale=1.1, centre=(640, 360))
+    p = np.array([0.05, -0.02, 0.5])
+    R, t = w.pose(np.eye(3), p)
+    uv = project(w.K(K), np.eye(4), t[None])[0]
+    uv0 = project(K, np.eye(4), p[None])[0]
+    assert np.allclose(w.matrix @ np.r_[uv0, 1], np.r_[uv, 1], atol=0.05)
+
+
+# -- the plugin's own reasoning, on constructed detections --------------------------------------------
+from domains.buttons.catalogue import BOARDS, BUTTONS  # noqa: E402
+from perception.posenet.plugin import PosenetPerception, prior_poses, slot_rule, support_prior  # noqa: E402
+
+
+def _camera_over_table() -> np.ndarray:
+    """Table-frame pose of a camera 45 cm away looking down at 50 degrees (OpenCV axes)."""
+    from perception.camera import look_at
+
+    return look_at((0.45, 0.0, 0.35), (0.15, 0.0, 0.0))
+
+
+def test_support_prior_puts_an_upright_part_on_the_table_along_its_ray():
+    T_table_cam = _camera_over_table()
+    spec = BOARDS["board3"]
+    true = P.make((0.15, 0.02, spec.size[2] / 2), P.rot_z(0.4))
+    ray = true[:3, 3] - T_table_cam[:3, 3]
+    wrong = true.copy()
+    wrong[:3, 3] = T_table_cam[:3, 3] + ray * 1.03  # 3 % too deep: about 1.4 cm, the network's typical error
+    wrong[:3, :3] = P.rot_x(np.radians(4)) @ wrong[:3, :3]  # and tilted
+    fixed = support_prior("board3", wrong, T_table_cam)
+    assert np.linalg.norm(fixed[:3, 3] - true[:3, 3]) < 1e-9
+    assert np.allclose(fixed[:3, 2], [0, 0, 1]) and np.isclose(np.arctan2(fixed[1, 0], fixed[0, 0]), 0.4, atol=0.01)
+    lying = P.make((0.15, 0.02, 0.011), P.rot_x(np.pi / 2))
+    assert support_prior("red_button", lying, T_table_cam) is None  # on its side: left as the network saw it
+
+
+def test_a_button_on_a_detected_slot_is_snapped_to_its_seat():
+    T_table_cam = _camera_over_table()
+    board = P.make((0.15, 0.0, BOARDS["board2"].size[2] / 2), P.rot_z(0.2))
+    slot = BOARDS["board2"].slot_poses(board)["board2_slot1"]
+    seated = BUTTONS["red_button"].seated_pose(slot)
+    seen = seated @ P.make((0.004, -0.003, 0.01))
+    out = prior_poses(["board2", "red_button"], [0.9, 0.8], [board, seen], T_table_cam)
+    assert np.linalg.norm(out[1][:3, 3] - seated[:3, 3]) < 1e-9
+
+
+def test_boards_follow_the_world_frame_slot_rule():
+    flipped = P.make((0.4, 0.0, 0.01), P.rot_z(np.radians(170)))
+    fixed = slot_rule(flipped)
+    assert fixed[0, 0] > 0 and np.isclose(np.degrees(np.arctan2(fixed[1, 0], fixed[0, 0])), -10.0)
+    assert np.allclose(fixed[:3, 3], flipped[:3, 3])
+
+
+def test_unknown_buttons_are_named_by_elimination_or_left_ambiguous():
+    plugin = PosenetPerception.__new__(PosenetPerception)
+    pose = P.make((0.4, 0.1, 0.011))
+    inventory = ("board3", "red_button", "arrow_button")
+    one = plugin._name([("red_button", 0.9, pose), ("unknown_button", 0.8, pose @ P.make((0.1, 0, 0)))], inventory)
+    assert {d.name for d in one} == {"red_button", "arrow_button"}
+    two = plugin._name([("unknown_button", 0.9, pose), ("unknown_button", 0.8, pose @ P.make((0.1, 0, 0)))], inventory)
+    assert [d.name for d in two] == [None, None] and {d.label for d in two} == {"unknown_button"}
+    # a second detection of an object the inventory holds once is dropped, the better one kept
+    dup = plugin._name([("red_button", 0.5, pose), ("red_button", 0.9, pose @ P.make((0.1, 0, 0)))], inventory)
+    assert len(dup) == 1 and dup[0].score == 0.9
+
+
+class _NoTruth:
+    """A cell stand-in for the truth source: any question about object poses fails the test."""
+
+    def __getattr__(self, item):
+        raise AssertionError(f"posenet asked the simulator for {item!r}")
+
+
+def test_posenet_sees_only_the_observation(run):
+    out, _, _ = run
+    from perception.plugin import Observation
+
+    with Cell(SceneSpec(seed=0, placements=())) as cell:
+        frame = cell.render()
+        obs = Observation(
+            inventory=(), image=frame.rgb, intrinsics=cell.scene.camera.intrinsics, camera_pose=cell.camera_pose
+        )
+    plugin = PosenetPerception(out / "model.pt")
+    dets = plugin.perceive(obs, _NoTruth())
+    assert isinstance(dets, list) and plugin.last["marker_camera"].shape == (4, 4)
+    with pytest.raises(ValueError, match="cannot frame the table"):
+        plugin.perceive(
+            Observation(
+                inventory=(), image=np.zeros_like(frame.rgb), intrinsics=obs.intrinsics, camera_pose=obs.camera_pose
+            )
+        )

@@ -255,6 +255,39 @@ def cmd_train(args) -> int:
     return 0
 
 
+def cmd_perceive(args) -> int:
+    _needs_posenet("perceive")
+    import cv2
+
+    from perception.backgrounds import load_calibration
+    from perception.photo import PhotoError, perceive_photo, write_outputs
+
+    if not args.calibration:
+        raise CalibrationError("perceive needs --calibration FILE (OpenCV YAML or JSON with K, distortion, size)")
+    calibration = load_calibration(args.calibration)
+    bgr = cv2.imread(str(args.image), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise PerceptionError(f"{args.image}: not a readable image (JPEG, PNG, ...)")
+    try:
+        result = perceive_photo(
+            cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB),
+            calibration,
+            args.objects,
+            Path(args.checkpoint) if args.checkpoint else None,
+            args.marker_id,
+            args.marker_size,
+        )
+    except (PhotoError, FileNotFoundError) as exc:
+        raise PerceptionError(str(exc)) from exc
+    paths = write_outputs(result, Path(args.out), Path(args.image).name)
+    for d in result.detections:
+        xyz = ", ".join(f"{v * 1000:.1f}" for v in d.pose[:3, 3])
+        print(f"{d.label:>15} {d.name or '(ambiguous)':>15}  score {d.score:.2f}  table xyz ({xyz}) mm")
+    print("predicates: " + ", ".join(result.predicates))
+    print("wrote " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
 def cmd_eval_semantics(args) -> int:
     from perception.bop import atomic_write_json
     from perception.semantics import from_dataset, plot, sweep
@@ -465,6 +498,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="data-loading processes")
     p.add_argument("--time-budget-min", type=float, help="stop after this many minutes; re-run to go on")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("perceive", help="one photo + its calibration -> detections, BOP19 CSV, predicates, overlay")
+    p.add_argument("image", help="photo (any camera) showing the table's marker")
+    p.add_argument("--calibration", help="its calibration (OpenCV YAML or JSON: K, distortion, width, height)")
+    p.add_argument("--objects", default="buttons", help="object set: buttons (default) or screws")
+    p.add_argument("--checkpoint", help="posenet model.pt (default: the shipped one)")
+    p.add_argument("--out", default="perceived", help="output folder (default ./perceived)")
+    p.add_argument("--marker-id", type=int, default=0)
+    p.add_argument("--marker-size", type=float, default=0.06, help="marker black side, m")
+    p.set_defaults(func=cmd_perceive)
 
     p = sub.add_parser(
         "eval",

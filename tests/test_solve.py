@@ -99,6 +99,8 @@ def test_cli_solve_writes_report_and_exit_code(tmp_path, capsys):
             str(report),
             "--tree-png",
             str(tmp_path / "tree.png"),
+            "--perception",
+            "oracle",
         ]
     )
     out = capsys.readouterr().out
@@ -106,7 +108,7 @@ def test_cli_solve_writes_report_and_exit_code(tmp_path, capsys):
     data = json.loads(report.read_text())
     assert data["success"] is True and data["replans"] == 0
     assert data["plan"] and data["final_state"]
-    assert "perception: oracle" in out and "pyperplan ignores action costs" in out
+    assert "pyperplan ignores action costs" in out
     assert (tmp_path / "tree.png").stat().st_size > 1000
 
 
@@ -122,3 +124,20 @@ def test_cli_refuses_bad_goals_in_one_line(goal, message, capsys):
     assert main(["solve", "--seed", "1", "--goal", goal]) == 2
     err = capsys.readouterr().err.strip()
     assert all(m in err for m in message) and "\n" not in err
+
+
+def test_auto_perception_says_which_plugin_it_chose(capsys):
+    import importlib.util
+    from types import SimpleNamespace
+
+    from app.cli import _perception
+    from perception.posenet.plugin import default_checkpoint
+
+    args = SimpleNamespace(
+        perception="auto", checkpoint=None, no_prior=False, noise_mm=0.0, noise_deg=0.0, dropout=0.0, seed=0
+    )
+    plugin = _perception(args)
+    out = capsys.readouterr().out
+    shipped = importlib.util.find_spec("torch") is not None and default_checkpoint() is not None
+    assert plugin.name == ("posenet" if shipped else "oracle")
+    assert f"perception: {plugin.name} (" in out

@@ -156,13 +156,20 @@ def evaluate_images(
     return _clean(metrics)
 
 
-def score_image(predictor: Predictor, f: Scored, points: np.ndarray) -> dict:
+# AP needs the whole ranking, so evaluation keeps low-scoring detections (the plugin's own threshold,
+# the preset's score_threshold, decides what the robot acts on)
+EVAL_SCORE_THRESHOLD = 0.05
+
+
+def score_image(
+    predictor: Predictor, f: Scored, points: np.ndarray, score_threshold: float = EVAL_SCORE_THRESHOLD
+) -> dict:
     """One image: predictions (raw and with the support prior) matched to its truth -> metric rows."""
     names = list(predictor.classes.names)
     classes = predictor.classes
     rows, csv = [], []
     t0 = time.perf_counter()
-    dets, timing = predictor.predict(f.rgb, f.K, f.T_cam_table)
+    dets, timing = predictor.predict(f.rgb, f.K, f.T_cam_table, score_threshold)
     T_table_cam = np.linalg.inv(f.T_cam_table) if f.T_cam_table is not None else None
     if T_table_cam is not None:
         prior = prior_poses(

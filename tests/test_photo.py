@@ -1,0 +1,79 @@
+"""`teachcell perceive` on a photo from another camera: other intrinsics, lens distortion, a JPEG."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+pytest.importorskip("torch", reason="posenet extra not installed")
+
+from app.cell import Cell  # noqa: E402
+from app.cli import main  # noqa: E402
+from app.scene import random_scene  # noqa: E402
+from perception.camera import Intrinsics  # noqa: E402
+from perception.photo import resample  # noqa: E402
+
+PHOTO = Intrinsics(960, 540, 700.0, 702.0, 470.0, 276.0, (-0.12, 0.03, 0.001, -0.0005, 0.0))
+
+
+def distorted_photo(cell) -> np.ndarray:
+    """What a camera with PHOTO's lens sees: a pinhole render warped through the distortion model."""
+    pinhole = Intrinsics(PHOTO.width, PHOTO.height, PHOTO.fx, PHOTO.fy, PHOTO.cx, PHOTO.cy)
+    render = cell.render(intrinsics=pinhole).rgb
+    u, v = np.meshgrid(np.arange(PHOTO.width, dtype=np.float32), np.arange(PHOTO.height, dtype=np.float32))
+    pts = np.stack([u.ravel(), v.ravel()], -1)[:, None, :]
+    ideal = cv2.undistortPoints(pts, PHOTO.K, np.asarray(PHOTO.distortion), P=pinhole.K).reshape(PHOTO.height, -1, 2)
+    return cv2.remap(render, ideal[..., 0], ideal[..., 1], cv2.INTER_LINEAR)
+
+
+@pytest.fixture(scope="module")
+def photo(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("photo")
+    with Cell(random_scene(4, allow_side=False)) as cell:
+        image = distorted_photo(cell)
+        truth = {n: np.linalg.inv(cell.camera_pose) @ cell.pose(n) for n in cell.scene.object_names}
+        marker = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
+    cv2.imwrite(str(folder / "photo.jpg"), cv2.cvtColor(image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
+    calib = {"K": PHOTO.K.tolist(), "D": list(PHOTO.distortion), "width": PHOTO.width, "height": PHOTO.height}
+    (folder / "calib.json").write_text(json.dumps(calib))
+    return folder, truth, marker, image
+
+
+def test_resampling_undoes_the_lens(photo):
+    _, _, _, image = photo
+    target = Intrinsics(1280, 720, 612.95, 612.92, 635.21, 367.68)
+    out = resample(image, PHOTO, target)
+    assert out.shape == (720, 1280, 3) and out.mean() > 50
+
+
+def test_perceive_writes_detections_predicates_and_an_overlay(photo, capsys):
+    folder, truth, marker, _ = photo
+    out = folder / "out"
+    code = main(["perceive", str(folder / "photo.jpg"), "--calibration", str(folder / "calib.json"), "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    data = json.loads((out / "detections.json").read_text())
+    T = np.asarray(data["camera_to_table"])
+    # the marker seen through the undistorted, resampled photo is where it truly is: within 1 % of its
+    # distance (66 cm here; a 6 cm marker's depth is the least certain part of its pose)
+    assert np.linalg.norm(T[:3, 3] - marker[:3, 3]) < 0.01 * np.linalg.norm(marker[:3, 3])
+    assert np.degrees(np.arccos(np.clip((np.trace(T[:3, :3].T @ marker[:3, :3]) - 1) / 2, -1, 1))) < 1.5
+    assert (out / "results.csv").read_text().startswith("scene_id,im_id,obj_id,score,R,t,time")
+    assert "is_gripper_empty(gripper)" in json.loads((out / "predicates.json").read_text())["predicates"]
+    assert cv2.imread(str(out / "overlay.png")).shape == (720, 1280, 3)
+    boards = [d for d in data["detections"] if d["name"] in ("board2", "board3")]
+    for d in boards:  # the boards are the largest parts: each one found lies near its true place
+        err = np.linalg.norm(np.asarray(d["pose_camera"])[:3, 3] - truth[d["name"]][:3, 3])
+        assert err < 0.03, (d["name"], err)
+
+
+def test_perceive_refuses_a_photo_without_marker_and_a_missing_calibration(photo, tmp_path, capsys):
+    folder, _, _, image = photo
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), np.full_like(image, 128))
+    assert main(["perceive", str(blank), "--calibration", str(folder / "calib.json"), "--out", str(tmp_path)]) == 2
+    assert "marker" in capsys.readouterr().err
+    assert main(["perceive", str(blank), "--out", str(tmp_path)]) == 2
+    assert "--calibration" in capsys.readouterr().err

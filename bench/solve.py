@@ -2,10 +2,14 @@
 oracle pose noise, judged from simulator truth.
 
 Usage: python bench/solve.py [--scenes 100] [--noise 0 1 2 3] [--noise-scenes 25] [--workers 1] [--resume]
+       python bench/solve.py --perception posenet [--checkpoint PATH] [--scenes 100] [--workers 1] [--resume]
 Families: `insert_one` (one button on the table into a free slot), `three` (all three buttons into
 three slots), `slot_to_slot` (a small button moved from its slot to another). About 9 s an episode on
 one core here: the defaults (100 scenes at noise 0, 25 at each other level, 3 families) take about 80
-minutes on one worker; `--scenes 10 --noise-scenes 5` takes about 10.
+minutes on one worker; `--scenes 10 --noise-scenes 5` takes about 10. With `--perception posenet` (no noise levels:
+the network is the noise) the results go to `solve_posenet.json`, every failed episode is classified
+(missed detection, wrong class, pose error -> grasp miss, jam at insertion, planning, other) from the
+first perception checked against simulator truth and the executor's events.
 """
 
 from __future__ import annotations
@@ -54,7 +58,74 @@ def make_task(family: str, seed: int):
     raise ValueError(f"unknown family {family!r}; valid: {', '.join(FAMILIES)}")
 
 
-def episode(job: tuple[int, str, float]) -> dict:
+_PLUGINS: dict = {}
+POSE_ERROR_MM = 3.0  # a goal object perceived farther off than this is a pose error (the hole clearance is 0.5)
+
+
+def _posenet(checkpoint: str | None):
+    if checkpoint not in _PLUGINS:
+        from perception.posenet.plugin import PosenetPerception
+
+        _PLUGINS[checkpoint] = PosenetPerception(checkpoint)
+    return _PLUGINS[checkpoint]
+
+
+def first_look(cell, plugin, goal_objects: set[str]) -> dict:
+    """What the plugin makes of the start scene, checked against truth: per inventory object found,
+    named right, position error (mm)."""
+    from perception.plugin import Observation
+
+    frame = cell.render()
+    obs = Observation(
+        tuple(cell.scene.object_names),
+        frame.rgb,
+        cell.scene.camera.intrinsics,
+        cell.camera_pose,
+        cell.arm.q(),
+        cell.gripper.width(),
+    )
+    dets = plugin.perceive(obs)
+    truth = {n: cell.pose(n)[:3, 3] for n in cell.scene.object_names}
+    out = {}
+    for name in cell.scene.object_names:
+        mine = [d for d in dets if d.name == name]
+        err = float(np.linalg.norm(mine[0].pose[:3, 3] - truth[name]) * 1000) if mine else None
+        nearest = None
+        if mine:
+            nearest = min(truth, key=lambda n: np.linalg.norm(truth[n] - mine[0].pose[:3, 3]))
+        out[name] = {
+            "found": bool(mine),
+            "error_mm": err,
+            "wrong_class": bool(mine) and nearest != name and err > 20,
+            "goal": name in goal_objects,
+        }
+    out["_ambiguous"] = sum(1 for d in dets if d.name is None)
+    return out
+
+
+def classify(record: dict) -> str | None:
+    """The first thing that went wrong in a failed episode."""
+    if record["success"]:
+        return None
+    look = record.get("first_look") or {}
+    goal = [v for k, v in look.items() if not k.startswith("_") and v["goal"]]
+    if any(not v["found"] for v in goal):
+        return "missed detection"
+    if any(v["wrong_class"] for v in goal):
+        return "wrong class"
+    events = [e["event"] for e in record.get("events", [])]
+    if "grasp miss" in events or "lost grasp" in events:
+        return "pose error -> grasp miss"
+    if "jammed" in events:
+        return "jam at insertion"
+    if record["status"] in ("unsolvable", "invalid-plan"):
+        return "planning"
+    if any(v["error_mm"] is not None and v["error_mm"] > POSE_ERROR_MM for v in goal):
+        return "pose error"
+    return "other"
+
+
+def episode(job: tuple[int, str, float], perception: str = "oracle", checkpoint: str | None = None) -> dict:
     seed, family, noise = job
     from app.cell import Cell
     from app.solve import parse_goals, solve
@@ -63,9 +134,21 @@ def episode(job: tuple[int, str, float]) -> dict:
 
     scene, goal_texts = make_task(family, seed)
     actions = library.load()
+    look = None
     with Cell(scene) as cell:
         goals = parse_goals(goal_texts, scene.object_names)
-        report = solve(cell, actions, goals, OraclePerception(noise, noise, seed=seed))
+        if perception == "posenet":
+            plugin = _posenet(checkpoint)
+            from domains.buttons.catalogue import BUTTONS, slot_board
+
+            look = first_look(
+                cell,
+                plugin,
+                {a if a in BUTTONS else slot_board(a).name for g in goals for a in g.args if a != "gripper"},
+            )
+        else:
+            plugin = OraclePerception(noise, noise, seed=seed)
+        report = solve(cell, actions, goals, plugin)
     picks, inserts = [], []
     for entry in report.log:
         if "truth" not in entry:
@@ -90,11 +173,22 @@ def episode(job: tuple[int, str, float]) -> dict:
         "sim_s": report.sim_seconds,
         "picks": picks,
         "inserts": inserts,
+        "events": [e for e in report.events if e["event"] in ("grasp miss", "lost grasp", "jammed", "refused")],
+        "first_look": look,
     }
 
 
 def _rate(xs: list[bool]) -> float | None:
     return float(np.mean(xs)) if xs else None
+
+
+def _causes(rs: list[dict]) -> dict[str, int]:
+    causes: dict[str, int] = {}
+    for r in rs:
+        c = classify(r)
+        if c:
+            causes[c] = causes.get(c, 0) + 1
+    return causes
 
 
 def summarise(records: list[dict]) -> dict:
@@ -118,6 +212,7 @@ def summarise(records: list[dict]) -> dict:
                 "plan_s_mean": float(np.mean([r["plan_s"] for r in rs])),
                 "episode_wall_s_mean": float(np.mean([r["wall_s"] for r in rs])),
                 "failures": sorted({r["status"] for r in rs if not r["success"]}),
+                "failure_causes": _causes(rs),
             }
     return out
 
@@ -140,7 +235,12 @@ def main() -> None:
         action="store_true",
         help="write solve.json from the finished episodes on disk without running more (an early stop)",
     )
+    p.add_argument("--perception", default="oracle", choices=["oracle", "posenet"])
+    p.add_argument("--checkpoint", help="posenet checkpoint (default: the shipped one)")
     args = p.parse_args()
+    name = "solve" if args.perception == "oracle" else "solve_posenet"
+    if args.perception == "posenet":
+        args.noise = [0.0]
     jobs = []
     for noise in args.noise:
         n = args.scenes if noise == 0 else min(args.scenes, args.noise_scenes)
@@ -151,18 +251,23 @@ def main() -> None:
     if args.summarise_only:
         import json
 
-        lines = (args.out / "solve.partial.jsonl").read_text().splitlines()
+        lines = (args.out / f"{name}.partial.jsonl").read_text().splitlines()
         records = [r for r in map(json.loads, filter(None, lines)) if r["seed"] in index]
     else:
-        records = run_scenes("solve", _Job(index), order, args.workers, args.resume, args.out)
+        records = run_scenes(
+            name, _Job(index, args.perception, args.checkpoint), order, args.workers, args.resume, args.out
+        )
     summary = {
-        "benchmark": "solve",
+        "benchmark": name,
         "N_episodes": len(records),
         "complete": len(records) == len(index),
         "results": summarise(records),
-        "goal": "100 % pick and >= 99 % insertion at noise 0",
+        "goal": "100 % pick and >= 99 % insertion at noise 0"
+        if args.perception == "oracle"
+        else "pick >= 98 %, insertion after pick >= 95 % (thesis real robot: 17/20, 71 %)",
         "config": {
-            "perception": "oracle",
+            "perception": args.perception,
+            "checkpoint": args.checkpoint if args.perception == "posenet" else None,
             "noise_levels_mm_deg": args.noise,
             "scenes_noise0": args.scenes,
             "scenes_per_noise": args.noise_scenes,
@@ -177,23 +282,24 @@ def main() -> None:
         },
         "machine": machine(),
     }
-    write_json(args.out / "solve.json", summary)
+    write_json(args.out / f"{name}.json", summary)
     for key, row in summary["results"].items():
         print(
             f"{key:26s} N={row['N']:3d} task {row['task_success']:.3f} pick {row['pick_success']} "
             f"insert {row['insertion_after_pick']} replans {row['replans_mean']:.2f} "
             f"wall {row['episode_wall_s_mean']:.1f}s"
+            + (f" causes {row['failure_causes']}" if row["failure_causes"] else "")
         )
 
 
 class _Job:
     """Picklable job: index -> (seed, family, noise); the record keeps the index as its `seed` key."""
 
-    def __init__(self, index: dict):
-        self.index = index
+    def __init__(self, index: dict, perception: str = "oracle", checkpoint: str | None = None):
+        self.index, self.perception, self.checkpoint = index, perception, checkpoint
 
     def __call__(self, i: int) -> dict:
-        rec = episode(self.index[i])
+        rec = episode(self.index[i], self.perception, self.checkpoint)
         rec["scene_seed"] = rec["seed"]
         rec["seed"] = i
         return rec

@@ -127,8 +127,7 @@ class BoardSpec:
     def slot_offsets(self) -> dict[str, np.ndarray]:
         """Slot frames in the board frame: on the top surface at each hole's centre, z up.
 
-        Slot 1 is at the board's negative x end; the cell keeps board yaw within +-60 degrees of the
-        marker's x axis so this equals the world-frame rule (slot 1 has the smaller marker-frame x).
+        Slot 1 is at the board's negative x end; `slot_poses` applies the world-frame rule on top.
         """
         out = {}
         for i, name in enumerate(self.slot_names):
@@ -136,8 +135,20 @@ class BoardSpec:
             out[name] = P.make((x, 0.0, self.size[2] / 2))
         return out
 
+    @staticmethod
+    def canonical(board_pose: np.ndarray) -> np.ndarray:
+        """The board's pose turned by its 180-degree symmetry, if need be, so its x axis points to +x
+        of the frame it is given in: the world-frame slot rule (slot 1 at the smaller x), since no
+        camera can tell a board's ends apart. It flips at a yaw of 90 degrees, so cell scenes keep
+        boards within +-60 degrees of x."""
+        if board_pose[0, 0] < 0:
+            return board_pose @ P.make(rotation=P.rot_z(np.pi))
+        return board_pose
+
     def slot_poses(self, board_pose: np.ndarray) -> dict[str, np.ndarray]:
-        return {name: board_pose @ off for name, off in self.slot_offsets().items()}
+        """Slot frames in the frame `board_pose` is given in, numbered by the world-frame rule."""
+        pose = self.canonical(board_pose)
+        return {name: pose @ off for name, off in self.slot_offsets().items()}
 
     @property
     def diameter(self) -> float:

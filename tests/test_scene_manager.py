@@ -118,3 +118,48 @@ def test_revolved_lookup_ads_agrees_with_the_kdtree_reference():
     assert np.max(np.abs(diffs)) < 1e-3 and abs(np.mean(diffs)) < 3e-4
     far = P.make((0.5, 0.0, 0.0))  # beyond the table: still far, and growing with distance
     assert ads_distance("red_button", np.eye(4), far) > 0.45
+
+
+def test_every_part_names_slots_by_the_world_frame_rule_whatever_end_the_board_shows():
+    """A board turned by its 180-degree symmetry looks the same; its slot 1 stays the end with the
+    smaller world x in the scene manager (so in oracle and posenet), the success judge and placement."""
+    from app.cell import Cell
+    from app.judge import truth_state
+    from app.scene import Placement, SceneSpec
+    from perception.placement import PlacementConfig, PlacementLog, place_objects
+
+    board = BOARDS["board3"]
+    turned = BOARD @ P.make(rotation=P.rot_z(np.pi))
+    slots_a, slots_b = board.slot_poses(BOARD), board.slot_poses(turned)
+    for name in board.slot_names:
+        assert np.allclose(slots_a[name][:3, 3], slots_b[name][:3, 3])
+    x = [slots_b[n][0, 3] for n in board.slot_names]
+    assert x == sorted(x)  # slot 1 at the smaller x
+    button = BUTTONS["red_button"].seated_pose(slots_a["board3_slot1"])
+    for pose in (BOARD, turned):
+        state = SceneManager(INVENTORY).state(dets(board3=pose, red_button=button))
+        assert Atom("is_button_in_slot", ("red_button", "board3_slot1")) in state
+
+    spec = SceneSpec(
+        seed=0, placements=(Placement("board3", (0.45, 0.0), 0.0), Placement("red_button", slot="board3_slot1"))
+    )
+    with Cell(spec) as cell:
+        before = truth_state(cell)
+        import pybullet as pb
+
+        pos, quat = pb.getBasePositionAndOrientation(cell.bodies["board3"], physicsClientId=cell.client)
+        turn = pb.getQuaternionFromEuler((0, 0, np.pi))
+        _, q2 = pb.multiplyTransforms((0, 0, 0), quat, (0, 0, 0), turn)
+        pb.resetBasePositionAndOrientation(cell.bodies["board3"], pos, q2, physicsClientId=cell.client)
+        after = truth_state(cell)
+    assert Atom("is_button_in_slot", ("red_button", "board3_slot1")) in before
+    assert Atom("is_button_in_slot", ("red_button", "board3_slot1")) in after
+
+    rng = np.random.default_rng(3)
+    cfg = PlacementConfig(yaw=(np.pi - 0.2, np.pi + 0.2), slot_probability=1.0)
+    placed = place_objects(["board3", "red_button"], rng, cfg, PlacementLog())
+    seat = next(p for p in placed if p.name == "red_button")
+    boardp = next(p for p in placed if p.name == "board3")
+    assert seat.slot is not None
+    slot_x = {n: pz[0, 3] for n, pz in board.slot_poses(boardp.on_surface).items()}
+    assert list(slot_x) == sorted(slot_x, key=slot_x.get)

@@ -22,6 +22,7 @@ import numpy as np
 
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS
+from domains.objects import BoardSpec
 from perception.aruco import MarkerNotFoundError, detect
 from perception.plugin import Detection, Observation, Perception, TruthSource
 
@@ -95,10 +96,8 @@ def prior_poses(labels: list[str], scores: list[float], poses: list[np.ndarray],
 
 
 def slot_rule(board_world: np.ndarray) -> np.ndarray:
-    """Turn a board by its 180-degree symmetry so its x axis points to +x in the world (marker) frame."""
-    if board_world[0, 0] < 0:
-        return board_world @ P.make((0, 0, 0), P.rot_z(np.pi))
-    return board_world
+    """A detected board's pose snapped to the world-frame slot rule (see BoardSpec.canonical)."""
+    return BoardSpec.canonical(board_world)
 
 
 def name_detections(located, inventory) -> list[Detection]:

@@ -202,7 +202,7 @@ def _camera_over_table() -> np.ndarray:
     return look_at((0.45, 0.0, 0.35), (0.15, 0.0, 0.0))
 
 
-def test_support_prior_puts_an_upright_part_on_the_table_along_its_ray():
+def test_support_prior_puts_a_part_on_the_table_along_its_ray():
     T_table_cam = _camera_over_table()
     spec = BOARDS["board3"]
     true = P.make((0.15, 0.02, spec.size[2] / 2), P.rot_z(0.4))
@@ -213,8 +213,13 @@ def test_support_prior_puts_an_upright_part_on_the_table_along_its_ray():
     fixed = support_prior("board3", wrong, T_table_cam)
     assert np.linalg.norm(fixed[:3, 3] - true[:3, 3]) < 1e-9
     assert np.allclose(fixed[:3, 2], [0, 0, 1]) and np.isclose(np.arctan2(fixed[1, 0], fixed[0, 0]), 0.4, atol=0.01)
-    lying = P.make((0.15, 0.02, 0.011), P.rot_x(np.pi / 2))
-    assert support_prior("red_button", lying, T_table_cam) is None  # on its side: left as the network saw it
+    # a button on its side is put on its side: the catalogue's resting tilt and height, the seen yaw
+    side = next(r for r in BUTTONS["red_button"].resting_poses if r.name == "side")
+    lying = P.make((0.15, 0.02, 0.03), P.rot_z(1.0) @ P.rot_x(np.radians(5)) @ side.pose[:3, :3])
+    snapped = support_prior("red_button", lying, T_table_cam)
+    assert np.isclose(snapped[2, 3], side.pose[2, 3]) and np.allclose(
+        snapped[:3, :3], P.rot_z(1.0) @ side.pose[:3, :3], atol=0.05
+    )
 
 
 def test_a_button_on_a_detected_slot_is_snapped_to_its_seat():
@@ -222,9 +227,13 @@ def test_a_button_on_a_detected_slot_is_snapped_to_its_seat():
     board = P.make((0.15, 0.0, BOARDS["board2"].size[2] / 2), P.rot_z(0.2))
     slot = BOARDS["board2"].slot_poses(board)["board2_slot1"]
     seated = BUTTONS["red_button"].seated_pose(slot)
-    seen = seated @ P.make((0.004, -0.003, 0.01))
+    seen = seated.copy()  # 2 cm too deep along its ray, a little off sideways, tilted
+    seen[:3, 3] = T_table_cam[:3, 3] + (seated[:3, 3] - T_table_cam[:3, 3]) * 1.05 + [0.002, -0.002, 0]
+    seen[:3, :3] = P.rot_x(np.radians(8)) @ seen[:3, :3]
     out = prior_poses(["board2", "red_button"], [0.9, 0.8], [board, seen], T_table_cam)
     assert np.linalg.norm(out[1][:3, 3] - seated[:3, 3]) < 1e-9
+    on_table = prior_poses(["red_button"], [0.8], [seen], T_table_cam)[0]  # no board seen: on the table
+    assert np.isclose(on_table[2, 3], BUTTONS["red_button"].height / 2)
 
 
 def test_boards_follow_the_world_frame_slot_rule():

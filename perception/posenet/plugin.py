@@ -5,13 +5,13 @@ the inventory of declared objects; the camera-to-table transform comes from the 
 same image (it frames the table's region of interest and gives the support plane). It never asks the
 simulator anything: `perceive` ignores the truth source it is offered.
 
-After the network, the support prior uses the table: a part lying upright (a board flat, a button
-on its stem) gets its depth from the camera ray through its detected centre meeting the plane at its
-resting height, and its tilt removed; a button whose centre then falls on a detected board's slot is
-snapped to that slot's seated pose. Boards are turned to the world-frame slot rule (slot 1 at the
-smaller marker-frame x), since the camera cannot tell a board's ends apart. `unknown_button`
-detections are resolved by elimination when exactly one look-alike of the inventory is still
-unlocated, and otherwise reported as ambiguous (no name), never guessed.
+After the network, the support prior uses the table: a board is put flat on it, a button standing on a
+detected board's slot gets that slot's seated pose, any other part the nearest of its catalogue resting
+poses (upright, on its head, on its side) at the predicted yaw, with its depth from the camera ray
+through its detected centre meeting the plane at that pose's height. Boards are turned to the
+world-frame slot rule (slot 1 at the smaller marker-frame x), since the camera cannot tell a board's
+ends apart. `unknown_button` detections are resolved by elimination when exactly one look-alike of
+the inventory is still unlocated, and otherwise reported as ambiguous (no name), never guessed.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from perception.plugin import Detection, Observation, Perception, TruthSource
 
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
 LOOK_ALIKES = ("red_button", "arrow_button")
-UPRIGHT_TILT = np.radians(35.0)  # a detection tilted less than this is taken to stand on its support
+REST_MATCH = np.radians(40.0)  # a detection within this tilt of a resting pose is taken to rest so
 SLOT_SNAP = 0.012  # m: a button centre this close to a slot's axis is taken to sit in it
 MARKER_ID, MARKER_SIZE = 0, 0.06
 
@@ -48,50 +48,91 @@ def _ray_to_plane(T_table_cam: np.ndarray, centre_cam: np.ndarray, height: float
     return o + s * d
 
 
+def _spec(label: str):
+    return BOARDS.get(label) or BUTTONS.get(label if label != "unknown_button" else "red_button")
+
+
+def _tilt(R: np.ndarray) -> float:
+    """Angle between an object's z axis and the table normal."""
+    return float(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
+
+
+def _yaw_onto(R_pred: np.ndarray, R_rest: np.ndarray) -> float:
+    """The yaw about the table normal that brings Rz(yaw) R_rest closest to R_pred (Frobenius)."""
+    A = R_pred @ R_rest.T
+    return float(np.arctan2(A[1, 0] - A[0, 1], A[0, 0] + A[1, 1]))
+
+
+def resting_pose_of(spec, R_pred: np.ndarray):
+    """The catalogue resting pose whose tilt is nearest the prediction's, or None beyond REST_MATCH.
+    A part with a single way to rest (a board lies flat) always takes it."""
+    rests = spec.resting_poses
+    if len(rests) == 1:
+        return rests[0]
+    best = min(rests, key=lambda r: abs(_tilt(r.pose[:3, :3]) - _tilt(R_pred)))
+    return best if abs(_tilt(best.pose[:3, :3]) - _tilt(R_pred)) < REST_MATCH else None
+
+
 def support_prior(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray) -> np.ndarray | None:
-    """The upright resting pose this detection is (table frame), or None when it is not upright."""
-    spec = BOARDS.get(label) or BUTTONS.get(label if label != "unknown_button" else "red_button")
+    """The resting pose this detection is, in the table frame, or None when none fits: the tilt of the
+    nearest resting pose, the predicted yaw, and the depth where the camera ray through the detected
+    centre meets the plane at that pose's height (monocular depth is the network's weakest output)."""
+    spec = _spec(label)
     if spec is None:
         return None
-    z = T_table_obj[:3, 2]
-    if np.arccos(np.clip(z[2], -1, 1)) > UPRIGHT_TILT:
+    rest = resting_pose_of(spec, T_table_obj[:3, :3])
+    if rest is None:
         return None
-    resting = {r.name: r for r in spec.resting_poses}
-    rest = resting.get("flat") or resting.get("upright")
-    height = float(rest.pose[2, 3])
+    R = P.rot_z(_yaw_onto(T_table_obj[:3, :3], rest.pose[:3, :3])) @ rest.pose[:3, :3]
     centre_cam = np.linalg.solve(T_table_cam, T_table_obj)[:3, 3]
-    xyz = _ray_to_plane(T_table_cam, centre_cam, height)
-    x = T_table_obj[:3, 0]
-    yaw = float(np.arctan2(x[1], x[0]))
-    return P.make(xyz, P.rot_z(yaw))
+    return P.make(_ray_to_plane(T_table_cam, centre_cam, float(rest.pose[2, 3])), R)
+
+
+def seat_prior(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boards: dict) -> np.ndarray | None:
+    """The seated pose of the detected boards' slot this button stands in, or None: for each slot the
+    ray through the detected centre is taken to the seated height, and the nearest slot within
+    SLOT_SNAP of it wins."""
+    spec = BUTTONS.get(label if label != "unknown_button" else "red_button")
+    if spec is None:
+        return None
+    centre_cam = np.linalg.solve(T_table_cam, T_table_obj)[:3, 3]
+    best = None
+    for bname, bpose in boards.items():
+        for slot in BOARDS[bname].slot_poses(bpose).values():
+            seated = spec.seated_pose(slot)
+            on_ray = _ray_to_plane(T_table_cam, centre_cam, float(seated[2, 3]))
+            lateral = float(np.linalg.norm((on_ray - seated[:3, 3])[:2]))
+            if lateral < SLOT_SNAP and (best is None or lateral < best[0]):
+                best = (lateral, seated)
+    if best is None:
+        return None
+    seated = best[1]
+    R = P.rot_z(_yaw_onto(T_table_obj[:3, :3], seated[:3, :3])) @ seated[:3, :3]
+    return P.make(seated[:3, 3], R)
 
 
 def prior_poses(labels: list[str], scores: list[float], poses: list[np.ndarray], T_table_cam: np.ndarray):
-    """The support prior over one image's detections (table frame): upright parts onto their support,
-    then buttons standing on a detected board's slot onto that slot's seated pose."""
-    out = []
-    for label, T in zip(labels, poses, strict=True):
-        snapped = support_prior(label, T, T_table_cam)
-        out.append(T if snapped is None else snapped)
-    boards = {}
-    for label, _score, T in sorted(zip(labels, scores, out, strict=True), key=lambda x: -x[1]):
-        if label in BOARDS and label not in boards:
-            boards[label] = T
-    for i, (label, T) in enumerate(zip(labels, out, strict=True)):
-        spec = BUTTONS.get(label if label != "unknown_button" else "red_button")
-        if spec is None or np.arccos(np.clip(T[2, 2], -1, 1)) > UPRIGHT_TILT:
+    """The support prior over one image's detections (table frame): boards flat on the table first,
+    then each button seated in a detected board's slot if it stands on one and is upright, else onto
+    its nearest resting pose on the table; a detection no resting pose fits is left as it was."""
+    out = list(poses)
+    boards: dict[str, np.ndarray] = {}
+    for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
+        if labels[i] in BOARDS:
+            out[i] = support_prior(labels[i], poses[i], T_table_cam)
+            boards.setdefault(labels[i], out[i])
+    for i, label in enumerate(labels):
+        if label in BOARDS or _spec(label) is None:
             continue
-        for bname, bpose in boards.items():
-            slots = [
-                sl
-                for sl in BOARDS[bname].slot_poses(bpose).values()
-                if np.linalg.norm((sl[:3, 3] - T[:3, 3])[:2]) < SLOT_SNAP
-            ]
-            if slots:
-                seated = spec.seated_pose(slots[0])
-                yaw = float(np.arctan2(T[1, 0], T[0, 0]))
-                out[i] = P.make(seated[:3, 3], P.rot_z(yaw))
-                break
+        rest = resting_pose_of(_spec(label), poses[i][:3, :3])
+        seated = (
+            seat_prior(label, poses[i], T_table_cam, boards) if rest is not None and rest.name == "upright" else None
+        )
+        if seated is not None:
+            out[i] = seated
+        else:
+            snapped = support_prior(label, poses[i], T_table_cam)
+            out[i] = poses[i] if snapped is None else snapped
     return out
 
 

@@ -37,9 +37,10 @@ def test_a_board_read_end_for_end_still_agrees():
     truth = {**EMPTY, "board3_slot1": "red_button", "board3_slot3": "safety_button"}
     dets = scene()
     dets[0] = Detection("board3", dets[0].pose @ P.make(rotation=P.rot_z(np.pi)), 1.0, "board3")  # seen end for end
-    turned = assign(pair_distances(dets, "ads"), 0.01)  # the same buttons, slot names reversed
-    assert turned == {"board3_slot3": "red_button", "board3_slot1": "safety_button"}
-    assert count(turned, truth) == (2, 0, 0)
+    # the world-frame slot rule names the slots the same whichever end the pose shows
+    assert assign(pair_distances(dets, "ads"), 0.01) == {"board3_slot1": "red_button", "board3_slot3": "safety_button"}
+    # a reading with a board's slots reversed (another naming rule) still counts, as the thesis scores it
+    assert count({"board3_slot3": "red_button", "board3_slot1": "safety_button"}, truth) == (2, 0, 0)
     assert count({"board3_slot2": "red_button"}, truth) == (0, 1, 2)
 
 

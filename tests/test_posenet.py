@@ -275,9 +275,10 @@ def test_posenet_sees_only_the_observation(run):
     plugin = PosenetPerception(out / "model.pt")
     dets = plugin.perceive(obs, _NoTruth())
     assert isinstance(dets, list) and plugin.last["marker_camera"].shape == (4, 4)
+    hidden = Observation(
+        inventory=(), image=np.zeros_like(frame.rgb), intrinsics=obs.intrinsics, camera_pose=obs.camera_pose
+    )
+    plugin.perceive(hidden)  # the marker hidden for a moment: the table last seen from this pose holds
+    assert plugin.last["marker_seen"] is False
     with pytest.raises(ValueError, match="cannot frame the table"):
-        plugin.perceive(
-            Observation(
-                inventory=(), image=np.zeros_like(frame.rgb), intrinsics=obs.intrinsics, camera_pose=obs.camera_pose
-            )
-        )
+        PosenetPerception(out / "model.pt").perceive(hidden)  # never seen: no table

@@ -134,9 +134,10 @@ def evaluate_images(
         times.append(scored["network_s"])
         if n_img < overlays:
             truth = [(names[g.cls], _T(g.R, g.t)) for g in f.instances]
-            shown = [
+            shown = [  # what the robot would act on: above the preset's own threshold
                 PoseDetection(d.label, d.score, d.box, T[:3, :3], T[:3, 3])
                 for d, T in zip(scored["detections"], scored["prior"], strict=True)
+                if d.score >= predictor.preset.score_threshold
             ]
             img = draw_detections(f.rgb, f.K, shown, sizes, truth=truth)
             cv2.imwrite(

@@ -194,8 +194,15 @@ class PosenetPerception(Perception):
         try:
             marker = detect(observation.image, K, k.distortion, self.marker_id, self.marker_size)
             T_cam_table = marker.camera_to_marker
+            self._table = (T_cam_table, observation.camera_pose.copy())
+            marker_seen = True
         except MarkerNotFoundError as exc:
-            raise ValueError(f"posenet cannot frame the table: {exc}") from exc
+            # A part or the arm may hide the marker for a moment; the camera has not moved since it was
+            # last seen (same calibrated pose), so that table still holds. Never seen: no table at all.
+            last = getattr(self, "_table", None)
+            if last is None or not np.allclose(last[1], observation.camera_pose):
+                raise ValueError(f"posenet cannot frame the table: {exc}") from exc
+            T_cam_table, marker_seen = last[0], False
         raw, timing = self.predictor.predict(observation.image, K, T_cam_table, self.score_threshold)
         T_table_cam = np.linalg.inv(T_cam_table)
         world_of_table = observation.camera_pose @ T_cam_table
@@ -204,7 +211,7 @@ class PosenetPerception(Perception):
             in_table = prior_poses([d.label for d in raw], [d.score for d in raw], in_table, T_table_cam)
         located = [(d.label, d.score, world_of_table @ T) for d, T in zip(raw, in_table, strict=True)]
         dets = self._name(located, observation.inventory)
-        self.last = {"raw": raw, "timing": timing, "marker_camera": T_cam_table}
+        self.last = {"raw": raw, "timing": timing, "marker_camera": T_cam_table, "marker_seen": marker_seen}
         return dets
 
     def _name(self, located, inventory) -> list[Detection]:

@@ -64,6 +64,7 @@ def test_perceive_writes_detections_predicates_and_an_overlay(photo, capsys):
     assert "is_gripper_empty(gripper)" in json.loads((out / "predicates.json").read_text())["predicates"]
     assert cv2.imread(str(out / "overlay.png")).shape == (720, 1280, 3)
     boards = [d for d in data["detections"] if d["name"] in ("board2", "board3")]
+    assert len(boards) == 2  # the shipped network finds both boards through another camera's lens
     for d in boards:  # the boards are the largest parts: each one found lies near its true place
         err = np.linalg.norm(np.asarray(d["pose_camera"])[:3, 3] - truth[d["name"]][:3, 3])
         assert err < 0.03, (d["name"], err)

@@ -5,7 +5,8 @@
 camera-to-table transform the marker gives) and resizes that to 384 x 256. In this cell the workspace
 fills most of the view, so the crop gains only 1.3x (a 22 mm button is about 10 px instead of 8); on a
 photo where the table is a small part of the frame it gains more. EfficientNet-Lite0 (ReLU6, no
-squeeze-excite: fast on a CPU) with a two-cell BiFPN and anchors at scale 2 for small parts. `phi0` keeps EfficientPose's phi = 0 sizes (EfficientNet-B0, BiFPN 64
+squeeze-excite: fast on a CPU) with a two-cell BiFPN and anchors at scale 2 for small parts.
+`phi0` keeps EfficientPose's phi = 0 sizes (EfficientNet-B0, BiFPN 64
 wide, 3 cells, 3-deep sub-nets, 512 px wide) on the whole frame, letterboxed.
 """
 

@@ -75,6 +75,7 @@ class CellExecutor:
             image=None if frame is None else frame.rgb,
             intrinsics=self.cell.scene.camera.intrinsics,
             camera_pose=self.cell.camera_pose,
+            marker_pose=self.cell.marker_pose(),
             joint_angles=self.cell.arm.q(),
             finger_width=self.cell.gripper.width(),
             believed_held=self.believed_held,

@@ -48,6 +48,7 @@ def observation(cell):
         image=frame.rgb,
         intrinsics=cell.scene.camera.intrinsics,
         camera_pose=cell.camera_pose,
+        marker_pose=cell.marker_pose(),
         joint_angles=cell.arm.q(),
         finger_width=cell.gripper.width(),
     )

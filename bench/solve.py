@@ -8,7 +8,8 @@ three slots), `slot_to_slot` (a small button moved from its slot to another). Ab
 one core here: the defaults (100 scenes at noise 0, 25 at each other level, 3 families) take about 80
 minutes on one worker; `--scenes 10 --noise-scenes 5` takes about 10. With `--perception posenet` (no noise levels:
 the network is the noise) the results go to `solve_posenet.json`, every failed episode is classified
-(missed detection, wrong class, pose error -> grasp miss, jam at insertion, planning, other) from the
+(missed detection, wrong class, pose error -> grasp miss, jam at insertion, perceived state has no
+plan, planning, pose error, other) from the
 first perception checked against simulator truth and the executor's events.
 """
 
@@ -118,6 +119,10 @@ def classify(record: dict) -> str | None:
         return "pose error -> grasp miss"
     if "jammed" in events:
         return "jam at insertion"
+    if record["status"] == "unsolvable" and record.get("first_look"):
+        # the same seeded tasks all plan from simulator truth (the oracle run), so here the perceived
+        # start state is what has no plan: a button seen lying down or in the wrong place
+        return "perceived state has no plan"
     if record["status"] in ("unsolvable", "invalid-plan"):
         return "planning"
     if any(v["error_mm"] is not None and v["error_mm"] > POSE_ERROR_MM for v in goal):

@@ -40,6 +40,10 @@ class Observation:
     finger_width: float = 0.0
     believed_held: str | None = None
     time: float = 0.0
+    # world pose of the table's marker as the scene file declares it (a fact of the cell's layout, like
+    # the inventory): learned perception puts the table where the scene says and the camera where the
+    # marker in the image says, so a marker depth error moves parts sideways instead of off the table
+    marker_pose: np.ndarray | None = None
 
 
 class TruthSource(Protocol):

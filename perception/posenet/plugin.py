@@ -205,7 +205,10 @@ class PosenetPerception(Perception):
             T_cam_table, marker_seen = last[0], False
         raw, timing = self.predictor.predict(observation.image, K, T_cam_table, self.score_threshold)
         T_table_cam = np.linalg.inv(T_cam_table)
-        world_of_table = observation.camera_pose @ T_cam_table
+        if observation.marker_pose is not None:
+            world_of_table = observation.marker_pose
+        else:
+            world_of_table = observation.camera_pose @ T_cam_table
         in_table = [T_table_cam @ d.T for d in raw]
         if self.prior:
             in_table = prior_poses([d.label for d in raw], [d.score for d in raw], in_table, T_table_cam)

@@ -282,3 +282,14 @@ def test_posenet_sees_only_the_observation(run):
     assert plugin.last["marker_seen"] is False
     with pytest.raises(ValueError, match="cannot frame the table"):
         PosenetPerception(out / "model.pt").perceive(hidden)  # never seen: no table
+
+
+def test_resting_pose_choice_weighs_the_network_tilt_by_its_measured_calibration():
+    from perception.posenet.plugin import resting_pose_of
+
+    spec = BUTTONS["safety_button"]
+    read = P.rot_x(np.radians(66.0))  # the side pose's tilt, as the network reads it
+    assert resting_pose_of(spec, read).name == "side"  # a trusted tilt: lying down
+    uninformative = {"upright": (32.5, 30.6), "side": (35.2, 31.4)}  # the shipped network's, measured
+    assert resting_pose_of(spec, read, uninformative).name == "upright"  # the catalogue's prior decides
+    assert resting_pose_of(BOARDS["board3"], P.rot_x(np.radians(150))).name == "flat"  # one way to rest

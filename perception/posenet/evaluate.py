@@ -174,7 +174,11 @@ def score_image(
     T_table_cam = np.linalg.inv(f.T_cam_table) if f.T_cam_table is not None else None
     if T_table_cam is not None:
         prior = prior_poses(
-            [d.label for d in dets], [d.score for d in dets], [T_table_cam @ d.T for d in dets], T_table_cam
+            [d.label for d in dets],
+            [d.score for d in dets],
+            [T_table_cam @ d.T for d in dets],
+            T_table_cam,
+            predictor.config.get("tilt_calibration"),
         )
         prior = [f.T_cam_table @ T for T in prior]
     else:
@@ -246,3 +250,29 @@ def _clean(x):
     if isinstance(x, np.floating | np.integer):
         return _clean(x.item())
     return x
+
+
+def tilt_calibration(predictor: Predictor, data: Path, split: str = "val", limit: int | None = 200) -> dict:
+    """Per resting pose (by the true tilt's nearest catalogue pose): mean and spread (degrees) of the tilt
+    the network predicts, from the detections matched within 3 cm on `split`. The support prior's MAP
+    choice of resting pose uses it, so a network whose tilt says little falls back on the catalogue's
+    resting probabilities instead of laying upright parts down."""
+    from perception.posenet.plugin import _spec, _tilt
+
+    frames = read_split(data, split, predictor.classes)[:limit]
+    seen: dict[str, list[float]] = {}
+    for f in tqdm(frames, desc="tilt calibration", mininterval=2.0):
+        rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+        dets, _ = predictor.predict(rgb, f.K, f.T_cam_table)
+        T_table_cam = np.linalg.inv(f.T_cam_table)
+        for inst in f.instances:
+            name = predictor.classes.names[inst.cls]
+            spec = _spec(name)
+            cands = [d for d in dets if d.label == name and np.linalg.norm(d.t - inst.t) < 0.03]
+            if spec is None or len(spec.resting_poses) < 2 or not cands:
+                continue
+            true_tilt = _tilt((T_table_cam @ _T(inst.R, inst.t))[:3, :3])
+            rest = min(spec.resting_poses, key=lambda r: abs(_tilt(r.pose[:3, :3]) - true_tilt))
+            d = min(cands, key=lambda d: np.linalg.norm(d.t - inst.t))
+            seen.setdefault(rest.name, []).append(float(np.degrees(_tilt((T_table_cam @ d.T)[:3, :3]))))
+    return {k: (float(np.mean(v)), max(5.0, float(np.std(v)))) for k, v in seen.items() if len(v) >= 10}

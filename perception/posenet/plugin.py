@@ -6,8 +6,9 @@ same image (it frames the table's region of interest and gives the support plane
 simulator anything: `perceive` ignores the truth source it is offered.
 
 After the network, the support prior uses the table: a board is put flat on it, a button standing on a
-detected board's slot gets that slot's seated pose, any other part the nearest of its catalogue resting
-poses (upright, on its head, on its side) at the predicted yaw, with its depth from the camera ray
+detected board's slot gets that slot's seated pose, any other part the most probable of its catalogue
+resting poses (upright, on its head, on its side; MAP with the network's measured tilt calibration) at
+the predicted yaw, with its depth from the camera ray
 through its detected centre meeting the plane at that pose's height. Boards are turned to the
 world-frame slot rule (slot 1 at the smaller marker-frame x), since the camera cannot tell a board's
 ends apart. `unknown_button` detections are resolved by elimination when exactly one look-alike of
@@ -28,7 +29,7 @@ from perception.plugin import Detection, Observation, Perception, TruthSource
 
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
 LOOK_ALIKES = ("red_button", "arrow_button")
-REST_MATCH = np.radians(40.0)  # a detection within this tilt of a resting pose is taken to rest so
+DEFAULT_TILT_SIGMA = 20.0  # degrees: tilt error assumed for a network without a measured calibration
 SLOT_SNAP = 0.012  # m: a button centre this close to a slot's axis is taken to sit in it
 MARKER_ID, MARKER_SIZE = 0, 0.06
 
@@ -63,26 +64,33 @@ def _yaw_onto(R_pred: np.ndarray, R_rest: np.ndarray) -> float:
     return float(np.arctan2(A[1, 0] - A[0, 1], A[0, 0] + A[1, 1]))
 
 
-def resting_pose_of(spec, R_pred: np.ndarray):
-    """The catalogue resting pose whose tilt is nearest the prediction's, or None beyond REST_MATCH.
-    A part with a single way to rest (a board lies flat) always takes it."""
+def resting_pose_of(spec, R_pred: np.ndarray, calibration: dict | None = None):
+    """The most probable catalogue resting pose given the predicted tilt (MAP over the catalogue's
+    resting probabilities). `calibration` maps a resting pose's name to the (mean, sigma) in degrees
+    of the tilt this network predicts for parts truly resting so, measured on validation images; without
+    one, the resting tilt itself with DEFAULT_TILT_SIGMA. A part with one way to rest always takes it."""
     rests = spec.resting_poses
     if len(rests) == 1:
         return rests[0]
-    best = min(rests, key=lambda r: abs(_tilt(r.pose[:3, :3]) - _tilt(R_pred)))
-    return best if abs(_tilt(best.pose[:3, :3]) - _tilt(R_pred)) < REST_MATCH else None
+    tilt = np.degrees(_tilt(R_pred))
+
+    def score(r) -> float:
+        mu, sigma = (calibration or {}).get(r.name, (np.degrees(_tilt(r.pose[:3, :3])), DEFAULT_TILT_SIGMA))
+        return float(np.log(max(r.probability, 1e-9)) - 0.5 * ((tilt - mu) / sigma) ** 2 - np.log(sigma))
+
+    return max(rests, key=score)
 
 
-def support_prior(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray) -> np.ndarray | None:
+def support_prior(
+    label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, calibration: dict | None = None
+) -> np.ndarray | None:
     """The resting pose this detection is, in the table frame, or None when none fits: the tilt of the
-    nearest resting pose, the predicted yaw, and the depth where the camera ray through the detected
+    most probable resting pose, the predicted yaw, and the depth where the camera ray through the detected
     centre meets the plane at that pose's height (monocular depth is the network's weakest output)."""
     spec = _spec(label)
     if spec is None:
         return None
-    rest = resting_pose_of(spec, T_table_obj[:3, :3])
-    if rest is None:
-        return None
+    rest = resting_pose_of(spec, T_table_obj[:3, :3], calibration)
     R = P.rot_z(_yaw_onto(T_table_obj[:3, :3], rest.pose[:3, :3])) @ rest.pose[:3, :3]
     centre_cam = np.linalg.solve(T_table_cam, T_table_obj)[:3, 3]
     return P.make(_ray_to_plane(T_table_cam, centre_cam, float(rest.pose[2, 3])), R)
@@ -111,10 +119,17 @@ def seat_prior(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boa
     return P.make(seated[:3, 3], R)
 
 
-def prior_poses(labels: list[str], scores: list[float], poses: list[np.ndarray], T_table_cam: np.ndarray):
+def prior_poses(
+    labels: list[str],
+    scores: list[float],
+    poses: list[np.ndarray],
+    T_table_cam: np.ndarray,
+    calibration: dict | None = None,
+    skip: tuple[int, ...] = (),
+):
     """The support prior over one image's detections (table frame): boards flat on the table first,
     then each button seated in a detected board's slot if it stands on one and is upright, else onto
-    its nearest resting pose on the table; a detection no resting pose fits is left as it was."""
+    its most probable resting pose on the table; detections in `skip` (a part in the gripper) are left."""
     out = list(poses)
     boards: dict[str, np.ndarray] = {}
     for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
@@ -122,17 +137,11 @@ def prior_poses(labels: list[str], scores: list[float], poses: list[np.ndarray],
             out[i] = support_prior(labels[i], poses[i], T_table_cam)
             boards.setdefault(labels[i], out[i])
     for i, label in enumerate(labels):
-        if label in BOARDS or _spec(label) is None:
+        if label in BOARDS or _spec(label) is None or i in skip:
             continue
-        rest = resting_pose_of(_spec(label), poses[i][:3, :3])
-        seated = (
-            seat_prior(label, poses[i], T_table_cam, boards) if rest is not None and rest.name == "upright" else None
-        )
-        if seated is not None:
-            out[i] = seated
-        else:
-            snapped = support_prior(label, poses[i], T_table_cam)
-            out[i] = poses[i] if snapped is None else snapped
+        rest = resting_pose_of(_spec(label), poses[i][:3, :3], calibration)
+        seated = seat_prior(label, poses[i], T_table_cam, boards) if rest.name == "upright" else None
+        out[i] = seated if seated is not None else support_prior(label, poses[i], T_table_cam, calibration)
     return out
 
 
@@ -211,7 +220,16 @@ class PosenetPerception(Perception):
             world_of_table = observation.camera_pose @ T_cam_table
         in_table = [T_table_cam @ d.T for d in raw]
         if self.prior:
-            in_table = prior_poses([d.label for d in raw], [d.score for d in raw], in_table, T_table_cam)
+            held = observation.believed_held
+            skip = tuple(i for i, d in enumerate(raw) if held and d.label in (held, "unknown_button"))
+            in_table = prior_poses(
+                [d.label for d in raw],
+                [d.score for d in raw],
+                in_table,
+                T_table_cam,
+                self.predictor.config.get("tilt_calibration"),
+                skip,
+            )
         located = [(d.label, d.score, world_of_table @ T) for d, T in zip(raw, in_table, strict=True)]
         dets = self._name(located, observation.inventory)
         self.last = {"raw": raw, "timing": timing, "marker_camera": T_cam_table, "marker_seen": marker_seen}

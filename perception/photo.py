@@ -71,15 +71,14 @@ def perceive_photo(
     target = trained_intrinsics(plugin.predictor.config)
     rgb = resample(image_rgb, calibration, target)
     try:
-        detect(rgb, target.K, target.distortion, marker_id, marker_size)
+        T_cam_table = detect(rgb, target.K, target.distortion, marker_id, marker_size).camera_to_marker
     except MarkerNotFoundError as exc:
         raise PhotoError(f"no table in the photo: {exc} (the marker must be visible)") from exc
     inventory = tuple(OBJECT_SETS[objects])
-    # the table frame is the world here: the camera's pose in it is what the marker says
-    obs = Observation(inventory=inventory, image=rgb, intrinsics=target, camera_pose=np.eye(4))
-    plugin.perceive(obs)
-    T_cam_table = plugin.last["marker_camera"]
-    obs = Observation(inventory=inventory, image=rgb, intrinsics=target, camera_pose=np.linalg.inv(T_cam_table))
+    # the table (marker) frame is the world here: the marker sits at its origin, the camera where it says
+    obs = Observation(
+        inventory=inventory, image=rgb, intrinsics=target, camera_pose=np.linalg.inv(T_cam_table), marker_pose=np.eye(4)
+    )
     dets = plugin.perceive(obs)
     state = SceneManager(inventory).state(dets) if objects == "buttons" else frozenset()
     return PhotoResult(dets, plugin.last["raw"], sorted(str(a) for a in state), T_cam_table, rgb, target)

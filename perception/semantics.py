@@ -168,7 +168,7 @@ def from_dataset(
     import cv2
     from tqdm import tqdm
 
-    from perception import bop
+    from perception.posenet.data import class_info, read_split
     from perception.posenet.plugin import name_detections
 
     data = Path(data)
@@ -176,7 +176,7 @@ def from_dataset(
         raise ValueError(f"semantics: unknown perception {perception!r}; valid: oracle, posenet")
     predictor = None
     if perception == "posenet":
-        from perception.posenet.plugin import default_checkpoint, prior_poses
+        from perception.posenet.plugin import default_checkpoint, table_poses
         from perception.posenet.predict import Predictor
 
         path = checkpoint or default_checkpoint()
@@ -184,41 +184,33 @@ def from_dataset(
             raise ValueError("semantics with posenet needs --checkpoint (none is shipped)")
         predictor = Predictor(path)
     rng = np.random.default_rng(seed)
-    names_of = {v: k for k, v in bop.OBJ_IDS.items()}
+    classes = class_info(data)
     inventory = (*BOARDS, *BUTTONS)
-    folder = data / split
-    if not folder.is_dir():
-        raise ValueError(f"{data}: no {split}/ split")
-    scenes = sorted(p for p in folder.iterdir() if p.is_dir())
-    todo = []
-    for scene in scenes:
+    frames = read_split(data, split, classes)
+    semantic: dict[Path, dict] = {}
+    for scene in sorted({f.rgb_path.parent.parent for f in frames}):
         sem_file = scene / "scene_semantic_gt.json"
         if not sem_file.exists():
             raise ValueError(f"{scene}: no scene_semantic_gt.json (made by `teachcell dataset generate`)")
-        sem = json.loads(sem_file.read_text())
-        cams, gts, _ = bop.read_scene(scene)
-        todo += [(scene, im, cams[im], gts[im], sem[im]["slots"]) for im in sorted(cams, key=int)]
+        semantic[scene] = json.loads(sem_file.read_text())
     if limit:
-        todo = todo[:limit]
+        frames = frames[:limit]
     out = []
-    for scene, im, cam, gt, slots in tqdm(todo, desc=f"semantics ({perception})", mininterval=2.0):
-        T_cam_table = np.eye(4)
-        T_cam_table[:3, :3] = np.reshape(cam["cam_R_w2c"], (3, 3))
-        T_cam_table[:3, 3] = np.asarray(cam["cam_t_w2c"]) / 1000.0
-        T_table_cam = np.linalg.inv(T_cam_table)
+    for f in tqdm(frames, desc=f"semantics ({perception})", mininterval=2.0):
         if predictor is None:
+            T_table_cam = np.linalg.inv(f.T_cam_table)
             located = []
-            for g in gt:
+            for inst in f.instances:
                 T = np.eye(4)
-                T[:3, :3] = np.reshape(g["cam_R_m2c"], (3, 3))
-                T[:3, 3] = np.asarray(g["cam_t_m2c"]) / 1000.0 + rng.normal(0, noise_mm / 1000.0, 3) * (noise_mm > 0)
-                located.append((names_of[g["obj_id"]], 1.0, T_table_cam @ T))
+                T[:3, :3] = inst.R
+                T[:3, 3] = inst.t + rng.normal(0, noise_mm / 1000.0, 3) * (noise_mm > 0)
+                located.append((classes.names[inst.cls], 1.0, T_table_cam @ T))
         else:
-            rgb = cv2.cvtColor(cv2.imread(str(scene / "rgb" / f"{int(im):06d}.jpg")), cv2.COLOR_BGR2RGB)
-            dets, _ = predictor.predict(rgb, np.reshape(cam["cam_K"], (3, 3)), T_cam_table)
-            poses = prior_poses(
-                [d.label for d in dets], [d.score for d in dets], [T_table_cam @ d.T for d in dets], T_table_cam
-            )
-            located = [(d.label, d.score, T) for d, T in zip(dets, poses, strict=True)]
+            rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path)), cv2.COLOR_BGR2RGB)
+            dets, _ = predictor.predict(rgb, f.K, f.T_cam_table)
+            located = [
+                (d.label, d.score, T) for d, T in zip(dets, table_poses(predictor, dets, f.T_cam_table), strict=True)
+            ]
+        slots = semantic[f.rgb_path.parent.parent][str(f.im)]["slots"]
         out.append(SemanticImage(name_detections(located, inventory), slots))
     return out

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import cv2
 import numpy as np
+import trimesh
 
 from perception import bop
 from perception.posenet.geometry import Warp, colour_augment, frame_warp, project, roi_warp
@@ -62,9 +64,15 @@ class ClassInfo:
         out = []
         for name in self.names:
             mesh = bop.model_mesh(name)
-            pts, _ = __import__("trimesh").sample.sample_surface(mesh, n, seed=seed)
+            pts, _ = trimesh.sample.sample_surface(mesh, n, seed=seed)
             out.append(np.asarray(pts, np.float32))
         return np.stack(out)
+
+
+@cache
+def hull_vertices(name: str) -> np.ndarray:
+    """The model's convex-hull vertices (m): its full 2D box is the box of their projection."""
+    return np.asarray(bop.model_mesh(name).convex_hull.vertices, float)
 
 
 def class_info(root: Path) -> ClassInfo:
@@ -192,7 +200,6 @@ class PoseDataset:
             raise DatasetError(f"{root}/{split}: no images")
         self.preset, self.classes, self.augment, self.seed = preset, classes, augment, seed
         self.box = box if box is not None else (roi_box(root) if preset.roi else None)
-        self.hull = [np.asarray(bop.model_mesh(n).convex_hull.vertices, float) for n in classes.names]
         self.epoch = 0
 
     def __len__(self) -> int:
@@ -220,7 +227,7 @@ class PoseDataset:
             R, t = warp.pose(inst.R, inst.t)
             if t[2] <= 0.05:
                 continue
-            px = project(K2, np.r_[np.c_[R, t], [[0, 0, 0, 1]]], self.hull[inst.cls])
+            px = project(K2, np.r_[np.c_[R, t], [[0, 0, 0, 1]]], hull_vertices(self.classes.names[inst.cls]))
             x0, y0 = px.min(0)
             x1, y1 = px.max(0)
             cx, cy = (K2[0, 0] * t[0] / t[2] + K2[0, 2], K2[1, 1] * t[1] / t[2] + K2[1, 2])

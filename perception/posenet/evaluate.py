@@ -21,8 +21,8 @@ from tqdm import tqdm
 
 from perception import bop
 from perception.metrics import add, adi, average_precision, iou
-from perception.posenet.data import MIN_VISIBLE, read_split
-from perception.posenet.plugin import prior_poses
+from perception.posenet.data import MIN_VISIBLE, hull_vertices, read_split
+from perception.posenet.plugin import table_poses
 from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
 
 POINTS = 1000
@@ -171,16 +171,8 @@ def score_image(
     rows, csv = [], []
     t0 = time.perf_counter()
     dets, timing = predictor.predict(f.rgb, f.K, f.T_cam_table, score_threshold)
-    T_table_cam = np.linalg.inv(f.T_cam_table) if f.T_cam_table is not None else None
-    if T_table_cam is not None:
-        prior = prior_poses(
-            [d.label for d in dets],
-            [d.score for d in dets],
-            [T_table_cam @ d.T for d in dets],
-            T_table_cam,
-            predictor.config.get("tilt_calibration"),
-        )
-        prior = [f.T_cam_table @ T for T in prior]
+    if f.T_cam_table is not None:
+        prior = [f.T_cam_table @ T for T in table_poses(predictor, dets, f.T_cam_table)]
     else:
         prior = [d.T for d in dets]
     elapsed = time.perf_counter() - t0
@@ -229,15 +221,10 @@ def _T(R, t) -> np.ndarray:
     return T
 
 
-_HULLS: dict = {}
-
-
 def _project_hull(name: str, T: np.ndarray, K: np.ndarray) -> np.ndarray:
     from perception.posenet.geometry import project
 
-    if name not in _HULLS:
-        _HULLS[name] = np.asarray(bop.model_mesh(name).convex_hull.vertices, float)
-    return project(K, T, _HULLS[name])
+    return project(K, T, hull_vertices(name))
 
 
 def _clean(x):

@@ -55,9 +55,9 @@ def point_distance(points: torch.Tensor, R_p, t_p, R_g, t_g, symmetric: torch.Te
     add = (pred - true).norm(dim=-1).mean(-1)
     if not symmetric.any():
         return add
-    s = symmetric
-    adds = torch.cdist(true[s], pred[s]).min(-1).values.mean(-1)
-    return torch.where(s, torch.zeros_like(add).index_put((s.nonzero()[:, 0],), adds), add)
+    out = add.clone()
+    out[symmetric] = torch.cdist(true[symmetric], pred[symmetric]).min(-1).values.mean(-1)
+    return out
 
 
 def posenet_loss(out: dict, batch: dict, anchors, strides, points: torch.Tensor, symmetric: torch.Tensor) -> dict:

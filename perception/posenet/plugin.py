@@ -145,6 +145,21 @@ def prior_poses(
     return out
 
 
+def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tuple[int, ...] = ()) -> list:
+    """One image's detections in the table frame after the support prior, with the tilt calibration
+    the predictor's checkpoint carries: the one way the plugin, the evaluation and the semantics study
+    apply the prior."""
+    T_table_cam = np.linalg.inv(T_cam_table)
+    return prior_poses(
+        [d.label for d in detections],
+        [d.score for d in detections],
+        [T_table_cam @ d.T for d in detections],
+        T_table_cam,
+        predictor.config.get("tilt_calibration"),
+        skip,
+    )
+
+
 def slot_rule(board_world: np.ndarray) -> np.ndarray:
     """A detected board's pose snapped to the world-frame slot rule (see BoardSpec.canonical)."""
     return BoardSpec.canonical(board_world)
@@ -213,23 +228,16 @@ class PosenetPerception(Perception):
                 raise ValueError(f"posenet cannot frame the table: {exc}") from exc
             T_cam_table, marker_seen = last[0], False
         raw, timing = self.predictor.predict(observation.image, K, T_cam_table, self.score_threshold)
-        T_table_cam = np.linalg.inv(T_cam_table)
         if observation.marker_pose is not None:
             world_of_table = observation.marker_pose
         else:
             world_of_table = observation.camera_pose @ T_cam_table
-        in_table = [T_table_cam @ d.T for d in raw]
         if self.prior:
             held = observation.believed_held
             skip = tuple(i for i, d in enumerate(raw) if held and d.label in (held, "unknown_button"))
-            in_table = prior_poses(
-                [d.label for d in raw],
-                [d.score for d in raw],
-                in_table,
-                T_table_cam,
-                self.predictor.config.get("tilt_calibration"),
-                skip,
-            )
+            in_table = table_poses(self.predictor, raw, T_cam_table, skip)
+        else:
+            in_table = [np.linalg.solve(T_cam_table, d.T) for d in raw]
         located = [(d.label, d.score, world_of_table @ T) for d, T in zip(raw, in_table, strict=True)]
         dets = self._name(located, observation.inventory)
         self.last = {"raw": raw, "timing": timing, "marker_camera": T_cam_table, "marker_seen": marker_seen}

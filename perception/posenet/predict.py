@@ -7,7 +7,6 @@ with; `predict(image, K, T_cam_table)` returns detections whose poses are in the
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,13 +61,8 @@ def decode_outputs(out: dict, anchors, strides, K: torch.Tensor, score_threshold
     return labels[idx], scores[idx], boxes[k2], R, t
 
 
-def checkpoint_config(path: Path) -> dict:
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    return ckpt["config"]
-
-
 class Predictor:
-    def __init__(self, checkpoint: str | Path, threads: int | None = None):
+    def __init__(self, checkpoint: str | Path):
         path = Path(checkpoint)
         if not path.exists():
             raise FileNotFoundError(f"posenet checkpoint {path} does not exist")
@@ -81,8 +75,6 @@ class Predictor:
         self.model.load_state_dict({k: v.float() for k, v in ckpt["model"].items()})
         self.model.eval()
         self.config = cfg
-        if threads:
-            torch.set_num_threads(threads)
 
     def warp(self, image_hw, K: np.ndarray, T_cam_table: np.ndarray | None) -> Warp:
         if self.preset.roi:
@@ -167,9 +159,3 @@ def model_sizes(names) -> dict[str, np.ndarray]:
     from perception import bop
 
     return {n: np.asarray(bop.model_mesh(n).bounds) for n in names}
-
-
-def write_json(path: Path, data) -> None:
-    from perception.bop import atomic_write_json
-
-    atomic_write_json(Path(path), json.loads(json.dumps(data, default=float)))

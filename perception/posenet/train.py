@@ -10,7 +10,6 @@ ships and that `eval` and the plugin load (with `weights_only=True`).
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -236,5 +235,4 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
         "elapsed_s": state["elapsed_s"],
         "finished": state["epoch"] >= cfg.epochs,
         "out": str(out),
-        "json": json.dumps(asdict(cfg)),
     }

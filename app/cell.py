@@ -18,9 +18,11 @@ import pybullet as pb
 from app.scene import SceneSpec
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, slot_board
-from domains.meshes import board_files, button_files, marker_files
+from domains.meshes import board_files, board_visual_files, button_files, marker_files
 from perception.camera import gl_view, look_at
+from perception.camera_backend import CameraFrame
 from skills.arm import Arm
+from skills.backend import PybulletRobot, RecordRobot
 from skills.collision import CollisionChecker
 from skills.gripper import Gripper
 from skills.ik import Kinematics
@@ -54,6 +56,7 @@ class Cell:
         self.gui = gui
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         self.sim_time = 0.0
+        self.watchers: list = []  # called after every physics step (an episode recorder's viewer camera)
         try:
             self._build(kinematics or Kinematics())
         except Exception:
@@ -83,7 +86,8 @@ class Cell:
         self.kin = kinematics
         self.arm = Arm(c, self.robot, kinematics, self.step)
         self.gripper = Gripper(c, self.robot, self.step, ignore=(self.table,))
-        self.motion = Motion(self.arm, kinematics, seed=self.scene.seed or 0)
+        self.backend = PybulletRobot(self.arm, self.gripper)
+        self.motion = Motion(self.backend, kinematics, seed=self.scene.seed or 0)
         self.arm.reset(HOME_Q)
         self.gripper.reset_open()
         self.bodies: dict[str, int] = {}
@@ -137,7 +141,9 @@ class Cell:
         col = pb.createCollisionShape(
             pb.GEOM_MESH, fileName=path, flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=self.client
         )
-        vis = pb.createVisualShape(pb.GEOM_MESH, fileName=path, rgbaColor=list(spec.rgba), physicsClientId=self.client)
+        vis = pb.createVisualShape(
+            pb.GEOM_MESH, fileName=str(board_visual_files(spec)), rgbaColor=list(spec.rgba), physicsClientId=self.client
+        )
         pos, quat = P.to_xyz_quat(pose)
         body = pb.createMultiBody(0, col, vis, pos, quat, physicsClientId=self.client)
         pb.changeDynamics(body, -1, lateralFriction=0.4, physicsClientId=self.client)
@@ -172,8 +178,16 @@ class Cell:
     def step(self) -> None:
         pb.stepSimulation(physicsClientId=self.client)
         self.sim_time += CONTROL_DT
+        for watcher in self.watchers:
+            watcher(self)
         if self.gui:
             time.sleep(CONTROL_DT)
+
+    def record_robot(self, out) -> RecordRobot:
+        """From now on, every command to the robot is also written to `out` (see RecordRobot)."""
+        self.backend = RecordRobot(self.backend, out)
+        self.motion.robot = self.backend
+        return self.backend
 
     def wait(self, seconds: float) -> None:
         for _ in range(int(round(seconds / CONTROL_DT))):
@@ -241,5 +255,25 @@ class Cell:
         seg_arr = np.asarray(seg, np.int32).reshape(k.height, k.width) if segmentation else None
         return Frame(rgb, k, pose, self.sim_time, seg_arr)
 
+    def camera(self) -> CellCamera:
+        """The cell camera as a CameraBackend."""
+        return CellCamera(self)
+
     def held_object(self) -> str | None:
         return self.name_of(self.gripper.held)
+
+
+class CellCamera:
+    """The simulated camera behind the CameraBackend methods: the image a real camera would give, its
+    calibration, and the time it was taken; no segmentation, no poses."""
+
+    name = "pybullet"
+
+    def __init__(self, cell: Cell):
+        self.cell = cell
+        self.intrinsics = cell.scene.camera.intrinsics
+        self.distortion = np.zeros(5)  # the simulated lens is ideal
+
+    def frame(self) -> CameraFrame:
+        f = self.cell.render()
+        return CameraFrame(f.rgb, self.intrinsics, self.distortion, f.time)

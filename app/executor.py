@@ -63,28 +63,29 @@ class CellExecutor:
     references: dict[int, str] = field(default_factory=dict)  # action index -> its first reference object
     use_perceive_pose: bool = True  # off only while a person holds the arm (kinesthetic teaching)
     released: str | None = None  # the part the last `open` let go of
+    on_perceive: object = None  # callable(observation, detections, state) after every perception
     _fresh: bool = False
     _state: frozenset = frozenset()
     _started: set = field(default_factory=set)
 
     # -- perception ---------------------------------------------------------------------------
     def observation(self, with_image: bool) -> Observation:
-        frame = self.cell.render() if with_image else None
+        frame = self.cell.camera().frame() if with_image else None
         return Observation(
             inventory=tuple(self.cell.scene.object_names),
             image=None if frame is None else frame.rgb,
             intrinsics=self.cell.scene.camera.intrinsics,
             camera_pose=self.cell.camera_pose,
             marker_pose=self.cell.marker_pose(),
-            joint_angles=self.cell.arm.q(),
-            finger_width=self.cell.gripper.width(),
+            joint_angles=self.cell.backend.q(),
+            finger_width=self.cell.backend.gripper_width(),
             believed_held=self.believed_held,
             time=self.cell.sim_time,
         )
 
     def go_to_perceive_pose(self) -> None:
         """Out of the camera's view of the workspace before looking (a no-op when already there)."""
-        if self.use_perceive_pose and np.max(np.abs(self.cell.arm.q() - PERCEIVE_Q)) > 1e-3:
+        if self.use_perceive_pose and np.max(np.abs(self.cell.backend.q() - PERCEIVE_Q)) > 1e-3:
             try:
                 self.cell.motion.move_joints(PERCEIVE_Q, "perceive_pose", check=self.checks())
             except CollisionError as exc:  # look from where the arm is rather than hit something
@@ -105,11 +106,13 @@ class CellExecutor:
             self.events.append({"event": "lost grasp", "object": self.believed_held})
             self.believed_held = None
             # The fingers closed on nothing: open them, so the next pick starts as it was taught.
-            self.cell.gripper.open()
+            self.cell.backend.open_gripper()
             obs = self.observation(with_image=needs_image)
         self._state = self.scene.state(self.detections, self.believed_held, obs.finger_width)
         self._fresh = True
         self.perceptions += 1
+        if self.on_perceive is not None:  # an episode recorder: it sees what perception saw, nothing more
+            self.on_perceive(obs, self.detections, self._state)
         return self._state
 
     def perceived_pose(self, name: str) -> np.ndarray | None:
@@ -130,7 +133,7 @@ class CellExecutor:
         may touch those and the table it is lifted from."""
         held = self.cell.gripper.held
         near = {seen_as(ref)} if ref and ref != WORLD else set()
-        tcp = self.cell.arm.tcp_pose()[:3, 3]
+        tcp = self.cell.backend.tcp_pose()[:3, 3]
         near |= {b for b in (self.believed_held, self.released) if b}  # the part in hand or just let go
         for b in BUTTONS:  # as perceived: the executor knows parts only through perception
             pose = self.perceived_pose(b) if b in self.cell.bodies else None
@@ -160,7 +163,7 @@ class CellExecutor:
                 return f"{label}: reference {ref} is not perceived"
             target = retarget(ref_pose, step.relative, ref in BUTTONS, step.world_yaw)
         self._fresh = False
-        descending = target[2, 3] < self.cell.arm.tcp_pose()[2, 3] - 1e-3
+        descending = target[2, 3] < self.cell.backend.tcp_pose()[2, 3] - 1e-3
         guarded = step.mode == "linear" and self.believed_held is not None and descending
         try:
             if guarded:
@@ -183,7 +186,7 @@ class CellExecutor:
                 if found is not None:
                     self.events.append({"event": "found the hole", "label": label, "offset_mm": found * 1000})
                     return None
-                up = P.make((0, 0, RETREAT)) @ self.cell.arm.tcp_pose()
+                up = P.make((0, 0, RETREAT)) @ self.cell.backend.tcp_pose()
                 self.cell.motion.move_linear(up, "retreat from jam", check=self.checks(ref))
                 return f"{label}: jammed {above * 1000:.1f} mm above the seat with {force:.0f} N on the wrist"
             return None  # stopped on its seat: the force is the seat pushing back
@@ -217,16 +220,16 @@ class CellExecutor:
     def gripper(self, command: str, expect: str | None, action: int = 0) -> str | None:
         self._fresh = False
         if command == "open":
-            self.cell.gripper.open()
+            self.cell.backend.open_gripper()
             self.released, self.believed_held = self.believed_held, None
             return None
-        grasp = self.cell.gripper.close()
+        grasp = self.cell.backend.close_gripper()
         if grasp.width < MIN_HELD_WIDTH:
             self.events.append({"event": "grasp miss", "expected": expect, "width_mm": grasp.width * 1000})
             # What a robot does after closing on air: open again and back off straight up, so the next
             # attempt starts as taught (fingers open) and nothing is swept by a low joint move.
-            self.cell.gripper.open()
-            up = P.make((0, 0, RETREAT)) @ self.cell.arm.tcp_pose()
+            self.cell.backend.open_gripper()
+            up = P.make((0, 0, RETREAT)) @ self.cell.backend.tcp_pose()
             self.cell.motion.move_linear(up, "retreat from miss", check=self.checks(expect))
             return f"grasp missed: the fingers closed to {grasp.width * 1000:.1f} mm with nothing between them"
         self.believed_held = expect

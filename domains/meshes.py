@@ -148,12 +148,141 @@ def _face_uvs(spec: ButtonSpec, mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.n
 
 
 def board_files(spec: BoardSpec) -> Path:
-    """OBJ of the board, used as both the static concave collision mesh and the visual."""
+    """OBJ of the board as the static concave collision mesh."""
     path = cache_dir() / f"{spec.name}_{_key(astuple(spec), HOLE_SECTIONS, 'circumscribed')}.obj"
     if not path.exists():
         mesh = board_mesh(spec)
         write_obj(path, mesh.vertices, mesh.faces)
     return path
+
+
+def board_visual_files(spec: BoardSpec) -> Path:
+    """OBJ of the board for the renderers: the same surface with its top re-triangulated compactly."""
+    path = cache_dir() / f"{spec.name}_{_key(astuple(spec), HOLE_SECTIONS, 'circumscribed', 'rings8')}.obj"
+    if not path.exists():
+        mesh = board_render_mesh(spec)
+        write_obj(path, mesh.vertices, mesh.faces)
+    return path
+
+
+def board_render_mesh(spec: BoardSpec) -> trimesh.Trimesh:
+    """`board_mesh` with its top face re-triangulated into compact triangles.
+
+    The boolean leaves the top as long slivers fanning from the hole rims to the board's corners, and
+    pybullet's TinyRenderer scans every triangle's whole bounding box: those slivers made a board cost
+    four times a plain block of its size. Here the top is tiled with one cell per hole (cell edges
+    midway between holes and on the board's edges), and each cell's ring between its rectangle and the
+    hole's rim is zipped by angle, so every triangle spans a short arc. The rim keeps the boolean's own
+    vertices and a shared cell edge carries the points of both cells, so no T-junction opens a crack.
+    """
+    mesh = board_mesh(spec)
+    sx, sy, sz = spec.size
+    top = sz / 2
+    on_top = (mesh.face_normals[:, 2] > 1 - 1e-9) & (np.abs(mesh.triangles_center[:, 2] - top) < 1e-7)
+    edges = trimesh.grouping.group_rows(np.sort(mesh.faces[on_top][:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), 1), 1)
+    rim = np.unique(np.sort(mesh.faces[on_top][:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), 1)[edges])
+    centres = [off[:3, 3] for off in spec.slot_offsets().values()]
+    xs = sorted({round(float(c[0]), 9) for c in centres})
+    ys = sorted({round(float(c[1]), 9) for c in centres})
+
+    def bounds(values: list[float], v: float, half: float) -> tuple[float, float]:
+        i = values.index(round(float(v), 9))
+        lo = -half if i == 0 else (values[i - 1] + values[i]) / 2
+        hi = half if i == len(values) - 1 else (values[i] + values[i + 1]) / 2
+        return lo, hi
+
+    cells = []
+    for c in centres:
+        near = rim[np.linalg.norm(mesh.vertices[rim, :2] - c[:2], axis=1) < min(sx, sy) / 2]
+        near = near[np.argsort(np.arctan2(*(mesh.vertices[near, :2] - c[:2]).T[::-1]))]
+        x0, x1 = bounds(xs, c[0], sx / 2)
+        y0, y1 = bounds(ys, c[1], sy / 2)
+        cells.append((c[:2], near, (x0, y0, x1, y1)))
+    # Boundary points of every cell: its corners and, on each edge, where its rim's rays meet it.
+    border: list[np.ndarray] = []
+    for c, near, box in cells:
+        border += [np.array([x, y]) for x in box[0::2] for y in box[1::2]]
+        border += [_ray_to_box(c, mesh.vertices[v, :2] - c, box) for v in near]
+    border_xy = np.unique(np.round(np.array(border), 9), axis=0)
+    vertices = [mesh.vertices, np.column_stack([border_xy, np.full(len(border_xy), top)])]
+    n_vertices = len(mesh.vertices) + len(border_xy)
+    faces = [mesh.faces[~on_top]]
+    for c, near, (x0, y0, x1, y1) in cells:
+        rim_xy = mesh.vertices[near, :2]
+        ends = np.array([_ray_to_box(c, v - c, (x0, y0, x1, y1)) for v in rim_xy])
+        end_ids = len(mesh.vertices) + np.array([_row(border_xy, e) for e in ends])
+        # Concentric rings from the rim out to the cell's edge, spaced like the rim's own points, so
+        # the ring's quads come out near square.
+        spacing = np.linalg.norm(np.diff(rim_xy, axis=0, append=rim_xy[:1]), axis=1).mean()
+        steps = max(1, int(np.ceil(np.linalg.norm(ends - rim_xy, axis=1).max() / (8 * spacing))))
+        rings = [near]
+        for k in range(1, steps):
+            xy = rim_xy + (ends - rim_xy) * k / steps
+            vertices.append(np.column_stack([xy, np.full(len(xy), top)]))
+            rings.append(n_vertices + np.arange(len(xy)))
+            n_vertices += len(xy)
+        rings.append(end_ids)
+        for a, b in zip(rings[:-1], rings[1:], strict=True):
+            a1, b1 = np.roll(a, -1), np.roll(b, -1)
+            faces += [np.column_stack([a, b, b1]), np.column_stack([a, b1, a1])]
+        on_edge = (
+            (border_xy[:, 0] >= x0 - 1e-9)
+            & (border_xy[:, 0] <= x1 + 1e-9)
+            & (border_xy[:, 1] >= y0 - 1e-9)
+            & (border_xy[:, 1] <= y1 + 1e-9)
+        ) & (
+            (np.abs(border_xy[:, 0] - x0) < 1e-9)
+            | (np.abs(border_xy[:, 0] - x1) < 1e-9)
+            | (np.abs(border_xy[:, 1] - y0) < 1e-9)
+            | (np.abs(border_xy[:, 1] - y1) < 1e-9)
+        )
+        outer = np.flatnonzero(on_edge)
+        # The ring's last loop lies on the cell's edge; the corners and a neighbour's edge points
+        # close it (zero-area triangles along an edge keep the mesh free of T-junctions).
+        faces.append(_zip_ring(c, end_ids, ends, len(mesh.vertices) + outer, border_xy[outer]))
+    return trimesh.Trimesh(np.vstack(vertices), np.vstack(faces), process=False)
+
+
+def _row(table: np.ndarray, point: np.ndarray) -> int:
+    return int(np.argmin(np.linalg.norm(table - point, axis=1)))
+
+
+def _ray_to_box(c: np.ndarray, d: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray:
+    """Where the ray from `c` along `d` leaves the rectangle (x0, y0, x1, y1) holding `c`."""
+    x0, y0, x1, y1 = box
+    ts = []
+    for lo, hi, ci, di in ((x0, x1, c[0], d[0]), (y0, y1, c[1], d[1])):
+        if abs(di) > 1e-12:
+            ts.append(((hi if di > 0 else lo) - ci) / di)
+    return c + min(ts) * d
+
+
+def _zip_ring(c, inner_ids, inner_xy, outer_ids, outer_xy) -> np.ndarray:
+    """Triangles (counter-clockwise seen from +z) filling the ring between an inner loop and an outer
+    loop around `c`, walking both by angle and always advancing the one whose next point comes first."""
+    a_in = np.arctan2(*(inner_xy - c).T[::-1])
+    a_out = np.arctan2(*(outer_xy - c).T[::-1])
+    oi, oo = np.argsort(a_in), np.argsort(a_out)
+    inner_ids, a_in = np.asarray(inner_ids)[oi], a_in[oi]
+    outer_ids, a_out = np.asarray(outer_ids)[oo], a_out[oo]
+    start = int(np.argmin(np.abs(np.angle(np.exp(1j * (a_out - a_in[0]))))))
+    outer_ids = np.roll(outer_ids, -start)
+    a_out = np.unwrap(np.roll(a_out, -start))
+    a_in = np.unwrap(a_in)
+    a_out += 2 * np.pi * np.round((a_in[0] - a_out[0]) / (2 * np.pi))
+    ni, no = len(inner_ids), len(outer_ids)
+    tris, i, j = [], 0, 0
+    while i < ni or j < no:
+        next_in = a_in[i + 1] if i + 1 < ni else a_in[0] + 2 * np.pi
+        next_out = a_out[j + 1] if j + 1 < no else a_out[0] + 2 * np.pi
+        if j >= no or (i < ni and next_in <= next_out):
+            tris.append((inner_ids[(i + 1) % ni], inner_ids[i], outer_ids[j % no]))
+            i += 1
+        else:
+            tris.append((inner_ids[i % ni], outer_ids[j], outer_ids[(j + 1) % no]))
+            j += 1
+    tris = [t for t in tris if len(set(t)) == 3]
+    return np.array(tris)
 
 
 def button_files(spec: ButtonSpec) -> tuple[Path, Path]:

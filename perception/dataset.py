@@ -71,6 +71,23 @@ def _renderer(names: list[str]) -> ObjectRenderer:
     return _RENDERERS[key]
 
 
+_NOISE: dict[tuple, np.ndarray] = {}
+
+
+def _noise_bank(shape: tuple[int, ...], sigma: float, seed: int) -> np.ndarray:
+    """Gaussian sensor noise on a field twice the image's size, drawn once per process; each image
+    takes its own window of it at a seeded offset (a million distinct windows at 1280 x 720), since
+    drawing a fresh field cost 9 ms an image, the largest item after rendering and encoding."""
+    key = (tuple(shape), sigma, seed)
+    if key not in _NOISE:
+        cv2.setRNGSeed(int(np.random.default_rng([seed, 13]).integers(2**31)))
+        field = np.empty((2 * shape[0], 2 * shape[1], *shape[2:]), np.int16)
+        cv2.randn(field, 0, sigma)
+        _NOISE.clear()
+        _NOISE[key] = field
+    return _NOISE[key]
+
+
 def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     """Place, render and composite image `i`; returns its record (poses in the camera frame)."""
     rng = np.random.default_rng([config.seed, i])
@@ -99,16 +116,15 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     image = background.image.copy()
     drawn = seg >= 0
     cv2.copyTo(rgb, drawn.astype(np.uint8), image)  # composite through the render's mask
-    if config.noise_sigma > 0:  # OpenCV's generator, seeded from this image's own stream: 5x numpy's speed
-        cv2.setRNGSeed(int(rng.integers(2**31)))
-        noise = np.empty(image.shape, np.int16)
-        cv2.randn(noise, 0, config.noise_sigma)
-        image = cv2.add(image, noise, dtype=cv2.CV_8U)
+    if config.noise_sigma > 0:
+        bank = _noise_bank(image.shape, config.noise_sigma, config.seed)
+        dy, dx = (int(rng.integers(n)) for n in np.subtract(bank.shape[:2], image.shape[:2]) + 1)
+        image = cv2.add(image, bank[dy : dy + image.shape[0], dx : dx + image.shape[1]], dtype=cv2.CV_8U)
     objects = []
+    body_of_pixel = np.where(drawn, seg & ((1 << 24) - 1), -1)  # the low 24 bits hold the body id
     for name, cam in poses.items():
         full = full_mask(name, cam, k)
-        visible = (seg & ((1 << 24) - 1)) == renderer.bodies[name]
-        visible &= drawn
+        visible = body_of_pixel == renderer.bodies[name]
         objects.append({"name": name, "label": labels[name], "pose": cam.tolist(), "full": full, "visible": visible})
     slots = {}
     for p in placed:

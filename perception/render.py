@@ -18,7 +18,7 @@ import pybullet as pb
 from domains import catalogues
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS
-from domains.meshes import board_files, button_files
+from domains.meshes import board_visual_files, button_files
 from perception.camera import Intrinsics, gl_view
 
 
@@ -52,7 +52,11 @@ def full_mask(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> np.ndar
     if np.any(v[:, 2] <= 1e-3):
         return mask.astype(bool)
     uv = np.round(k.project(v) * 4).astype(np.int32)  # 2 bits of sub-pixel precision
-    for tri in uv[mesh.faces]:  # one by one: fillPoly on many overlapping polygons fills by parity
+    # A closed surface's silhouette is the union of its faces turned toward the camera: the other
+    # half need not be drawn.
+    a, b, c = (v[mesh.faces[:, i]] for i in range(3))
+    front = np.einsum("ij,ij->i", np.cross(b - a, c - a), a) < 0
+    for tri in uv[mesh.faces[front]]:  # one by one: fillPoly on many overlapping polygons fills by parity
         cv2.fillConvexPoly(mask, tri, 1, lineType=cv2.LINE_8, shift=2)
     return mask.astype(bool)
 
@@ -84,7 +88,7 @@ class ObjectRenderer:
             if name in BOARDS:
                 vis = pb.createVisualShape(
                     pb.GEOM_MESH,
-                    fileName=str(board_files(BOARDS[name])),
+                    fileName=str(board_visual_files(BOARDS[name])),
                     rgbaColor=list(BOARDS[name].rgba),
                     physicsClientId=self.client,
                 )

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from domains import pose as P
-from skills.arm import Arm
+from skills.backend import RobotBackend
 from skills.ik import Kinematics
 from skills.robot_model import ARM_ACCELERATION_LIMIT, ARM_JERK_LIMIT, ARM_SPEED_SCALE
 from skills.trajectory import JointTrajectory, cartesian_line, point_to_point
@@ -50,8 +50,10 @@ class MoveResult:
 
 
 class Motion:
-    def __init__(self, arm: Arm, kinematics: Kinematics, seed: int = 0, speed_scale: float = ARM_SPEED_SCALE):
-        self.arm = arm
+    def __init__(
+        self, robot: RobotBackend, kinematics: Kinematics, seed: int = 0, speed_scale: float = ARM_SPEED_SCALE
+    ):
+        self.robot = robot  # every read and every command goes through the backend
         self.kin = kinematics
         self.rng = np.random.default_rng(seed)
         self.speed_scale = speed_scale
@@ -66,13 +68,13 @@ class Motion:
         )
 
     def plan_joint(self, target: np.ndarray, name: str = "target", q_start=None) -> JointTrajectory:
-        q0 = self.arm.q() if q_start is None else np.asarray(q_start, float)
+        q0 = self.robot.q() if q_start is None else np.asarray(q_start, float)
         return self._p2p(q0, self._ik(target, q0, name))
 
     def plan_linear(
         self, target: np.ndarray, name: str = "target", speed: float = 0.05, q_start=None
     ) -> JointTrajectory:
-        q0 = self.arm.q() if q_start is None else np.asarray(q_start, float)
+        q0 = self.robot.q() if q_start is None else np.asarray(q_start, float)
         start = self.kin.fk(q0)
 
         def step_ik(pose: np.ndarray, q_prev: np.ndarray) -> np.ndarray:
@@ -85,7 +87,7 @@ class Motion:
 
     def plan_transit(self, target: np.ndarray, name: str) -> list[JointTrajectory]:
         """Up to the transit height, across in joint space, down onto the target."""
-        here = self.kin.fk(self.arm.q())
+        here = self.kin.fk(self.robot.q())
         up = P.make((here[0, 3], here[1, 3], max(TRANSIT_HEIGHT, here[2, 3])), here[:3, :3])
         over = P.make((target[0, 3], target[1, 3], max(TRANSIT_HEIGHT, target[2, 3])), target[:3, :3])
         rise = self.plan_linear(up, f"{name} (rise)", speed=0.1)
@@ -96,8 +98,8 @@ class Motion:
     def run(
         self, trajectory: JointTrajectory, target: np.ndarray, name: str, monitor: Callable[[int], bool] | None = None
     ) -> MoveResult:
-        ticks = self.arm.execute(trajectory, monitor=monitor)
-        reached = self.arm.tcp_pose()
+        ticks = self.robot.execute(trajectory, monitor=monitor)
+        reached = self.robot.tcp_pose()
         dp, dr = P.error(reached, target)
         stopped = monitor is not None and ticks < len(trajectory.positions)
         return MoveResult(name, target, reached, dp, dr, ticks * trajectory.dt, stopped)
@@ -120,7 +122,7 @@ class Motion:
                 raise CollisionError(f"{name} refused: {hit}; over the transit height: {again}")
         self.routed += 1
         for part in route:
-            self.arm.execute(part)
+            self.robot.execute(part)
         return route
 
     def move_linear(
@@ -149,11 +151,11 @@ class Motion:
         """Straight-line move that stops when the wrist feels more than `force_limit` newtons beyond
         what it felt at the start (the gripper's and the part's weight): a force-limited descent.
         Returns the move and the largest force change felt."""
-        base = self.arm.wrist_wrench()[:3]
+        base = self.robot.wrist_wrench()[:3]
         peak = [0.0]
 
         def monitor(_: int) -> bool:
-            felt = float(np.linalg.norm(self.arm.wrist_wrench()[:3] - base))
+            felt = float(np.linalg.norm(self.robot.wrist_wrench()[:3] - base))
             peak[0] = max(peak[0], felt)
             return felt > force_limit
 
@@ -162,11 +164,11 @@ class Motion:
     def move_joints(self, q_goal, name: str = "joint target", check: Check | None = None) -> MoveResult:
         """Joint-space move to a named configuration (home, perceive pose)."""
         q_goal = np.asarray(q_goal, float)
-        traj = self._p2p(self.arm.q(), q_goal)
+        traj = self._p2p(self.robot.q(), q_goal)
         hit = check(traj, False) if check else None
         if hit is not None:
             self._detour(self.kin.fk(q_goal), name, hit, check)
-            traj = self._p2p(self.arm.q(), q_goal)
+            traj = self._p2p(self.robot.q(), q_goal)
         return self.run(traj, self.kin.fk(q_goal), name)
 
 

@@ -218,3 +218,53 @@ def test_screw_set_labels_four_screws_and_renders_the_decoy_unlabelled(tmp_path,
     assert "m4x40_countersunk" not in summary["labels"]
     info = json.loads((tmp_path / "models" / "models_info.json").read_text())
     assert set(info) == {"11", "12", "13", "14"} and len(info["11"]["symmetries_discrete"]) == 5
+
+
+@pytest.mark.parametrize("name", ["board2", "board3"])
+def test_board_render_mesh_draws_the_same_board_without_slivers(name):
+    """The renderers' board has the boolean's surface (same area, same top rim) but compact top
+    triangles, and seen from above it covers the same pixels: no crack, no hole filled."""
+    import pybullet as pb
+    import trimesh
+
+    from domains.buttons.catalogue import BOARDS
+    from domains.meshes import board_files, board_mesh, board_render_mesh, board_visual_files
+    from perception.camera import Intrinsics, gl_view
+
+    spec = BOARDS[name]
+    solid, render = board_mesh(spec), board_render_mesh(spec)
+    assert render.area == pytest.approx(solid.area, rel=1e-6)
+    top = spec.size[2] / 2
+    on_top = (np.abs(render.triangles_center[:, 2] - top) < 1e-7) & (render.area_faces > 1e-12)
+    assert np.all(render.face_normals[on_top, 2] > 0.999)  # all face up, none flipped
+    extent = np.ptp(render.triangles[on_top], axis=1).max()
+    assert extent < 0.008 < 0.02 < np.ptp(trimesh.Trimesh(solid.vertices, solid.faces).triangles, axis=1).max()
+    k = Intrinsics(480, 360, 900, 900, 240, 180)
+    client = pb.connect(pb.DIRECT)
+    try:
+        masks = []
+        for path in (board_files(spec), board_visual_files(spec)):
+            vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(path), physicsClientId=client)
+            body = pb.createMultiBody(0, -1, vis, physicsClientId=client)
+            seen = []
+            for tilt, yaw in ((2.6, 0.3), (3.1, 1.2), (2.3, -0.7)):
+                pos, quat = P.to_xyz_quat(P.make((0.0, 0.0, 0.3), P.rot_x(tilt) @ P.rot_z(yaw)))
+                pb.resetBasePositionAndOrientation(body, pos, quat, physicsClientId=client)
+                _, _, rgba, _, seg = pb.getCameraImage(
+                    k.width,
+                    k.height,
+                    viewMatrix=gl_view(np.eye(4)),
+                    projectionMatrix=k.gl_projection(near=0.02, far=3.0),
+                    renderer=pb.ER_TINY_RENDERER,
+                    physicsClientId=client,
+                )
+                seen.append((np.asarray(seg) >= 0, np.asarray(rgba)[..., :3].astype(int)))
+            pb.removeBody(body, physicsClientId=client)
+            masks.append(seen)
+        for (a, rgb_a), (b, rgb_b) in zip(*masks, strict=True):
+            assert a.sum() > 10_000
+            assert (a ^ b).sum() <= 0.002 * a.sum()
+            both = a & b
+            assert np.mean(np.abs(rgb_a[both] - rgb_b[both]).max(axis=1) > 40) < 0.01  # same shading
+    finally:
+        pb.disconnect(client)

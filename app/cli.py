@@ -137,6 +137,11 @@ def cmd_solve(args) -> int:
     perception = _perception(args)
     faults = FaultInjector([parse_fault(f) for f in args.inject], seed=args.seed) if args.inject else None
     with Cell(scene, gui=args.gui) as cell:
+        recorder = None
+        if args.record:
+            from app.episode import EpisodeRecorder
+
+            recorder = EpisodeRecorder(args.record, cell)
         report = solve(
             cell,
             actions,
@@ -146,6 +151,7 @@ def cmd_solve(args) -> int:
             max_replans=args.max_replans,
             tree_png=args.tree_png,
             faults=faults,
+            recorder=recorder,
         )
     if report.planner_note:
         print(f"planner: {report.planner} ({report.planner_note})")
@@ -177,7 +183,21 @@ def cmd_solve(args) -> int:
         tmp.write_text(json.dumps(report.to_dict(), indent=2, default=float) + "\n")
         tmp.replace(out)
         print(f"report: {out}")
+    if args.record:
+        print(f"episode: {args.record} (see it with: teachcell show {args.record})")
     return 0 if report.success else 1
+
+
+def cmd_show(args) -> int:
+    from app.show import show
+
+    try:
+        page = show(args.folder)
+    except FileNotFoundError as exc:
+        print(f"error: {exc}")
+        return 2
+    print(f"page: {page.resolve()} (open it in a browser)")
+    return 0
 
 
 def cmd_dataset(args) -> int:
@@ -440,6 +460,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", help="write the JSON report here")
     p.add_argument("--tree-png", help="write the behaviour tree as PNG here (needs graphviz)")
     p.add_argument(
+        "--record",
+        metavar="DIR",
+        help="record the episode: perception overlays, trees, plans, a GIF, the robot's command stream",
+    )
+    p.add_argument(
         "--inject",
         action="append",
         default=[],
@@ -447,6 +472,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="inject a fault (repeatable): jam, drop, nudge, miss or noise at the STEP-th plan action",
     )
     p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("show", help="a recorded episode (solve --record DIR) as one HTML page")
+    p.add_argument("folder", help="the folder given to solve --record")
+    p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("dataset", help="augmented-reality 6D pose datasets in the BOP format")
     dsub = p.add_subparsers(dest="dataset_command", required=True)

@@ -103,13 +103,17 @@ def solve(
     scene_manager: SceneManager | None = None,
     tree_png: str | None = None,
     faults: FaultInjector | None = None,
+    recorder=None,
 ) -> SolveReport:
+    """`recorder` (an app.episode.EpisodeRecorder) sees every perception and every finished tree."""
     t0 = time.perf_counter()
     sim0 = cell.sim_time
     vocab = vocabulary(cell.scene.object_names)
     by_name = {a.schema.name: a for a in actions}
     schemas = [a.schema for a in actions]
     executor = CellExecutor(cell, perception, scene_manager or SceneManager(cell.scene.object_names), faults)
+    if recorder is not None:
+        executor.on_perceive = recorder.perceived
     log = JudgedLog(cell)
     plans: list[list[str]] = []
     plan_seconds: list[float] = []
@@ -140,6 +144,8 @@ def solve(
         tree_text = ascii_tree(root)
         if tree_png:
             render_png(root, tree_png)
+        if recorder is not None:
+            recorder.tree(root, attempt + 1)
         if outcome == Status.SUCCESS:
             status = "success"
             break
@@ -157,7 +163,7 @@ def solve(
     success = status == "success" and all(in_truth.values())
     if status == "success" and not success:
         status = "failed"  # the tree believed it; the simulator does not show it
-    return SolveReport(
+    report = SolveReport(
         success=success,
         status=status,
         goals=[str(g) for g in goals],
@@ -180,3 +186,6 @@ def solve(
         faults=faults.report() if faults is not None else [],
         tree=tree_text,
     )
+    if recorder is not None:
+        recorder.finish(report)
+    return report

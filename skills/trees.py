@@ -166,4 +166,70 @@ def render_png(root: py_trees.behaviour.Behaviour, path) -> str | None:
     return path
 
 
+STATUS_COLOURS = {"SUCCESS": "#9be29b", "FAILURE": "#f29b9b", "RUNNING": "#f6e58d", "INVALID": "#dddddd"}
+
+
+def _dot_png(dot: str, path) -> str | None:
+    """Run graphviz's `dot` on `dot` source into `path` (atomically); None when graphviz is missing."""
+    import os
+    import shutil
+    import subprocess
+
+    exe = shutil.which("dot")
+    if exe is None:
+        return None
+    path = os.fspath(path)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    tmp = path + ".tmp.png"
+    subprocess.run([exe, "-Tpng", "-o", tmp], input=dot.encode(), check=True, capture_output=True)
+    os.replace(tmp, path)
+    return path
+
+
+def _quote(text: str) -> str:
+    return text.replace("\\", "\\\\").replace('"', '\\"')
+
+
+def render_status_png(root: py_trees.behaviour.Behaviour, path) -> str | None:
+    """The tree as PNG with every node filled by its final status (green success, red failure, yellow
+    running, grey never ticked) and the status written under its name: where an episode stopped."""
+    lines = ["digraph tree {", "  rankdir=TB; node [style=filled, fontname=Helvetica, fontsize=10];"]
+    ids: dict[int, str] = {}
+    for node in root.iterate():
+        ids[id(node)] = f"n{len(ids)}"
+        status = node.status.name
+        if isinstance(node, py_trees.composites.Sequence):
+            shape, kind = "box", "-> "
+        elif isinstance(node, py_trees.composites.Selector):
+            shape, kind = "octagon", "? "
+        else:
+            shape, kind = "ellipse", ""
+        lines.append(
+            f'  {ids[id(node)]} [label="{_quote(kind + node.name)}\\n{status}", shape={shape}, '
+            f'fillcolor="{STATUS_COLOURS.get(status, "#ffffff")}"];'
+        )
+    for node in root.iterate():
+        for child in getattr(node, "children", []):
+            lines.append(f"  {ids[id(node)]} -> {ids[id(child)]};")
+    lines.append("}")
+    return _dot_png("\n".join(lines), path)
+
+
+def render_plans_png(roots: list[py_trees.behaviour.Behaviour], path) -> str | None:
+    """Every plan of an episode as a row of its actions, coloured by how each action's subtree ended:
+    the first plan, then each re-plan made from what was perceived after a failure."""
+    lines = ["digraph plans {", "  rankdir=LR; node [shape=box, style=filled, fontname=Helvetica, fontsize=10];"]
+    for a, root in enumerate(roots, start=1):
+        names = [f"p{a}_{i}" for i in range(len(root.children))]
+        lines.append(f'  p{a} [label="plan {a}", shape=plaintext, style=""];')
+        for name, child in zip(names, root.children, strict=True):
+            status = child.status.name
+            label = child.name.split(" ", 1)[-1]
+            colour = STATUS_COLOURS.get(status, "#ffffff")
+            lines.append(f'  {name} [label="{_quote(label)}\\n{status}", fillcolor="{colour}"];')
+        lines.append("  " + " -> ".join([f"p{a}", *names]) + ";")
+    lines.append("}")
+    return _dot_png("\n".join(lines), path)
+
+
 __all__ = ["Atom", "CheckAtoms", "GripperStep", "MoveStep", "action_subtree", "plan_tree", "tick_to_end"]

@@ -17,6 +17,7 @@ import pybullet as pb
 
 from app.scene import SceneSpec
 from domains import pose as P
+from domains import user_objects
 from domains.buttons.catalogue import BOARDS, BUTTONS, slot_board
 from domains.meshes import board_files, board_visual_files, button_files, marker_files
 from perception.camera import gl_view, look_at
@@ -109,6 +110,11 @@ class Cell:
                 rest = {r.name: r.pose for r in spec.resting_poses}[p.resting]
                 pose = P.make((*p.xy, 0.001), P.rot_z(p.yaw)) @ rest
             self.bodies[p.name] = self._add_button(p.name, pose)
+        for p in self.scene.placements:
+            part = user_objects.load(p.name) if p.name not in BOARDS and p.name not in BUTTONS else None
+            if part is not None:
+                rest = {r.name: r.pose for r in part.resting_poses}[p.resting]
+                self.bodies[p.name] = self._add_part(part, P.make((*p.xy, 0.001), P.rot_z(p.yaw)) @ rest)
         for _ in range(int(SETTLE_SECONDS / CONTROL_DT)):
             self.step()
         self.camera_pose = look_at(self.scene.camera.eye, self.scene.camera.target)
@@ -172,6 +178,21 @@ class Cell:
             spinningFriction=1e-4,
             physicsClientId=self.client,
         )
+        return body
+
+    def _add_part(self, spec, pose: np.ndarray) -> int:
+        """A user's own object: a dynamic body whose collision shape is its mesh's convex hull (what
+        pybullet gives any dynamic mesh), drawn with the mesh itself."""
+        col = pb.createCollisionShape(pb.GEOM_MESH, fileName=spec.mesh_file, physicsClientId=self.client)
+        vis = pb.createVisualShape(
+            pb.GEOM_MESH, fileName=spec.mesh_file, rgbaColor=list(spec.rgba), physicsClientId=self.client
+        )
+        pos, quat = P.to_xyz_quat(pose)
+        body = pb.createMultiBody(spec.mass, col, vis, pos, quat, physicsClientId=self.client)
+        if spec.texture:
+            tex = pb.loadTexture(spec.texture, physicsClientId=self.client)
+            pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.client)
+        pb.changeDynamics(body, -1, lateralFriction=BUTTON_FRICTION, physicsClientId=self.client)
         return body
 
     # -- running ------------------------------------------------------------------------------

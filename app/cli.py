@@ -13,6 +13,7 @@ from app.teach import DemoError
 from domains.atoms import VocabularyError
 from domains.library import LibraryError
 from domains.planner import PlannerError
+from domains.user_objects import ObjectError
 from perception.backgrounds import CalibrationError
 from perception.plugin import PerceptionError
 
@@ -188,6 +189,30 @@ def cmd_solve(args) -> int:
     return 0 if report.success else 1
 
 
+def cmd_objects(args) -> int:
+    from app.objects import describe, preview, write_model
+    from domains import user_objects
+
+    if args.action == "list":
+        found = user_objects.all_objects()
+        print(f"user catalogue: {user_objects.catalogue_dir()}")
+        for spec in found.values():
+            print("  " + describe(spec))
+        if not found:
+            print("  (empty: add one with `teachcell objects add NAME --mesh FILE --unit mm`)")
+        return 0
+    rgba = tuple(float(v) for v in args.rgba.split(","))
+    if len(rgba) != 4 or not all(0 <= v <= 1 for v in rgba):
+        raise user_objects.ObjectError(f"--rgba {args.rgba!r}: four numbers 0..1 separated by commas")
+    spec = user_objects.add_object(
+        args.name, args.mesh, args.unit, args.symmetry, args.texture, rgba, args.mass, force=args.force
+    )
+    info = write_model(spec)[str(spec.obj_id)]
+    print(describe(spec))
+    print(f"diameter {info['diameter']:.1f} mm; preview: {preview(spec)}")
+    return 0
+
+
 def cmd_show(args) -> int:
     from app.show import show
 
@@ -204,10 +229,12 @@ def cmd_dataset(args) -> int:
     from app.cell import Cell
     from app.scene import SceneSpec
     from perception.backgrounds import capture, load_backgrounds, load_calibration
-    from perception.dataset import OBJECT_SETS, DatasetConfig, generate
+    from perception.dataset import DatasetConfig, generate, object_set
 
-    if args.objects not in OBJECT_SETS:
-        raise CalibrationError(f"unknown object set {args.objects!r}; available: {', '.join(OBJECT_SETS)}")
+    try:
+        object_set(args.objects)
+    except ValueError as exc:
+        raise CalibrationError(str(exc)) from None
     if args.mode == "dr":
         from perception.camera import AZURE_KINECT_1280x720
         from perception.dataset import random_backgrounds
@@ -473,6 +500,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_solve)
 
+    p = sub.add_parser("objects", help="your own objects: add a mesh to the user catalogue, or list them")
+    osub = p.add_subparsers(dest="action", required=True)
+    a = osub.add_parser("add", help="add a mesh (OBJ/STL/PLY) with its resting poses, BOP model and preview")
+    a.add_argument("name", help="object name: lower-case letters, digits and _")
+    a.add_argument("--mesh", required=True, help="OBJ, STL or PLY file")
+    a.add_argument("--unit", required=True, help="the mesh file's length unit: m, cm, mm or in")
+    a.add_argument("--texture", help="texture image (the mesh must carry UVs)")
+    a.add_argument("--symmetry", default="none", help="none (default), z, zN (N-fold about z) or x2")
+    a.add_argument("--rgba", default="0.7,0.7,0.72,1", help="colour when untextured (default grey)")
+    a.add_argument("--mass", type=float, help="kg (default: volume x 1200 kg/m^3)")
+    a.add_argument("--force", action="store_true", help="replace an object of the same name")
+    osub.add_parser("list", help="the objects in the user catalogue ($TEACHCELL_OBJECTS)")
+    p.set_defaults(func=cmd_objects)
+
     p = sub.add_parser("show", help="a recorded episode (solve --record DIR) as one HTML page")
     p.add_argument("folder", help="the folder given to solve --record")
     p.set_defaults(func=cmd_show)
@@ -480,7 +521,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("dataset", help="augmented-reality 6D pose datasets in the BOP format")
     dsub = p.add_subparsers(dest="dataset_command", required=True)
     g = dsub.add_parser("generate", help="photos of the table + placed, rendered objects -> BOP dataset")
-    g.add_argument("--objects", default="buttons", help="object set (default buttons)")
+    g.add_argument(
+        "--objects",
+        default="buttons",
+        help="object set (buttons, screws), catalogue objects, or both joined by + (default buttons)",
+    )
     g.add_argument(
         "--mode",
         default="ar",
@@ -570,6 +615,7 @@ def main(argv: list[str] | None = None) -> int:
         PlannerError,
         FaultError,
         CalibrationError,
+        ObjectError,
     ) as exc:
         print(f"teachcell: error: {exc}", file=sys.stderr)
         return 2

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from domains import user_objects
 from domains.buttons.catalogue import BOARDS, BUTTONS, CATALOGUE, slot_board
 from perception.camera import AZURE_KINECT_1280x720, Intrinsics
 
@@ -226,8 +227,12 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
     used_slots: dict[str, str] = {}
     for name, spec in objects.items():
         where = f"{source}.objects.{name}"
-        if name not in CATALOGUE:
-            raise SceneError(f"{where}: unknown object; catalogue: {', '.join(CATALOGUE)}")
+        if name not in CATALOGUE and not isinstance(user_objects.load(name), user_objects.MeshSpec):
+            added = ", ".join(user_objects.all_objects())
+            raise SceneError(
+                f"{where}: unknown object; catalogue: {', '.join(CATALOGUE)}"
+                + (f"; your objects: {added}" if added else "; add your own with `teachcell objects add`")
+            )
         if not isinstance(spec, dict):
             raise SceneError(f"{where}: expected a mapping with xy/yaw/resting or slot, got {spec!r}")
         if "slot" in spec:
@@ -247,7 +252,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
             continue
         xy = _vector(spec, "xy", where, 2)
         yaw = float(_require(spec, "yaw", where, (int, float), 0.0))
-        valid_rest = [r.name for r in CATALOGUE[name].resting_poses]
+        valid_rest = [r.name for r in (CATALOGUE.get(name) or user_objects.load(name)).resting_poses]
         resting = _require(spec, "resting", where, str, valid_rest[0])
         if resting not in valid_rest:
             raise SceneError(

@@ -36,6 +36,25 @@ OBJ_IDS = {
 MODEL_OF = {**{n: n for n in OBJ_IDS if n != UNKNOWN}, UNKNOWN: "red_button"}
 
 
+def obj_id(name: str) -> int:
+    """BOP id of a class: the shipped table, else the id a user object was given when added."""
+    if name in OBJ_IDS:
+        return OBJ_IDS[name]
+    return catalogues.spec(name).obj_id
+
+
+def name_of_id(oid: int) -> str:
+    for name, i in OBJ_IDS.items():
+        if i == oid:
+            return name
+    from domains import user_objects
+
+    for name, spec in user_objects.all_objects().items():
+        if spec.obj_id == oid:
+            return name
+    raise KeyError(f"BOP object id {oid} is neither shipped nor in the user catalogue")
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -72,12 +91,16 @@ def atomic_write_jpg(path: Path, image: np.ndarray, quality: int = 95) -> None:
 
 
 def model_mesh(name: str):
-    return catalogues.mesh(MODEL_OF[name])
+    return catalogues.mesh(MODEL_OF.get(name, name))
 
 
 def symmetries(name: str) -> dict:
     """BOP symmetry entries (mm). Boards turn into themselves by 180 degrees about z; a plain-faced
     button about its axis by any angle. The arrow's face design breaks that, so it has none."""
+    from domains.user_objects import MeshSpec, symmetry_transforms
+
+    if isinstance(spec := catalogues.spec(MODEL_OF.get(name, name)), MeshSpec):
+        return symmetry_transforms(spec)
     if name in BOARDS:
         r = np.diag([-1.0, -1.0, 1.0, 1.0])
         return {"symmetries_discrete": [r.ravel().tolist()]}
@@ -95,9 +118,8 @@ def symmetries(name: str) -> dict:
 
 def write_models(folder: Path, names: list[str] | None = None) -> dict:
     info = {}
-    for name, oid in OBJ_IDS.items():
-        if names is not None and name not in names:
-            continue
+    for name in OBJ_IDS if names is None else names:
+        oid = obj_id(name)
         mesh = model_mesh(name).copy()
         mesh.apply_scale(1000.0)
         ply = mesh.export(file_type="ply", encoding="ascii")
@@ -129,7 +151,7 @@ def camera_json(k: Intrinsics) -> dict:
 
 def gt_entry(name: str, camera_to_object: np.ndarray) -> dict:
     return {
-        "obj_id": OBJ_IDS[name],
+        "obj_id": obj_id(name),
         "cam_R_m2c": camera_to_object[:3, :3].ravel().tolist(),
         "cam_t_m2c": (camera_to_object[:3, 3] * 1000).tolist(),
     }

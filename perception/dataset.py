@@ -10,6 +10,7 @@ shares a background with a training image.
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -32,6 +33,32 @@ DECOYS = {"buttons": (), "screws": ("m4x40_countersunk",)}  # rendered, never la
 LABELS = {"buttons": [*OBJECT_SETS["buttons"], "unknown_button"], "screws": OBJECT_SETS["screws"]}
 LOOK_ALIKES = ("red_button", "arrow_button")
 SPLITS = ("train", "val", "test")
+
+
+def object_set(text: str) -> tuple[list[str], tuple[str, ...], list[str]]:
+    """(objects placed, unlabelled decoys, labels) of `--objects`: a set name, catalogue objects, or
+    both joined by '+' or ',' (e.g. `buttons+bracket`, with `bracket` added by `teachcell objects add`)."""
+    from domains import catalogues
+
+    names: list[str] = []
+    decoys: list[str] = []
+    labels: list[str] = []
+    for token in (t.strip() for t in re.split(r"[+,]", text) if t.strip()):
+        if token in OBJECT_SETS:
+            new, dec, lab = OBJECT_SETS[token], DECOYS[token], LABELS[token]
+        elif catalogues.is_known(token) and token != bop.UNKNOWN:
+            new, dec, lab = [token], (), [token]
+        else:
+            raise ValueError(
+                f"--objects: unknown set or object {token!r}; sets: {', '.join(OBJECT_SETS)}; "
+                f"objects: {', '.join(catalogues.SPECS)} and those added with `teachcell objects add`"
+            )
+        names += [n for n in new if n not in names]
+        decoys += [d for d in dec if d not in decoys]
+        labels += [n for n in lab if n not in labels]
+    if not names:
+        raise ValueError(f"--objects: nothing named in {text!r}; sets: {', '.join(OBJECT_SETS)}")
+    return names, tuple(decoys), labels
 
 
 @dataclass
@@ -91,9 +118,8 @@ def _noise_bank(shape: tuple[int, ...], sigma: float, seed: int) -> np.ndarray:
 def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     """Place, render and composite image `i`; returns its record (poses in the camera frame)."""
     rng = np.random.default_rng([config.seed, i])
-    names = OBJECT_SETS[config.objects]
+    names, decoys, _ = object_set(config.objects)
     log = PlacementLog()
-    decoys = DECOYS[config.objects]
     if config.mode == "ar":
         placed = place_objects(names, rng, config.placement, log, decoys)
     else:
@@ -249,7 +275,7 @@ def generate(
     if not backgrounds:
         raise ValueError("no usable backgrounds: every photo was skipped (see the reasons listed)")
     out.mkdir(parents=True, exist_ok=True)
-    bop.write_models(out / "models", LABELS[config.objects])
+    bop.write_models(out / "models", object_set(config.objects)[2])
     bop.atomic_write_json(out / "camera.json", bop.camera_json(backgrounds[0].intrinsics))
     splits = split_of_backgrounds(len(backgrounds), config.split, config.seed)
     todo = [i for i in range(config.n) if not (out / ".records" / f"{i:07d}.json").exists()]
@@ -299,7 +325,7 @@ def assemble(out: Path, backgrounds, splits, config: DatasetConfig, skipped) -> 
     labels: dict[str, int] = {}
     for r in records:
         for g in r["gt"]:
-            name = next(n for n, i in bop.OBJ_IDS.items() if i == g["obj_id"])
+            name = bop.name_of_id(g["obj_id"])
             labels[name] = labels.get(name, 0) + 1
     summary = {
         "images": config.n,
@@ -345,7 +371,7 @@ def preview(out: Path, records: list[dict]) -> Path:
         K = np.array(r["cam_K"]).reshape(3, 3)
         k = Intrinsics(img.shape[1], img.shape[0], K[0, 0], K[1, 1], K[0, 2], K[1, 2])
         for g in r["gt"]:
-            name = next(n for n, i in bop.OBJ_IDS.items() if i == g["obj_id"])
+            name = bop.name_of_id(g["obj_id"])
             lo, hi = bop.model_mesh(name).bounds
             corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
             R = np.array(g["cam_R_m2c"]).reshape(3, 3)

@@ -122,7 +122,7 @@ def write_outputs(result: PhotoResult, out: Path, image_name: str = "photo") -> 
     for d in result.detections:
         T = T_cam_table @ d.pose
         rows.append(
-            f"0,0,{bop.OBJ_IDS[d.label]},{d.score:.4f},{' '.join(f'{v:.6f}' for v in T[:3, :3].ravel())},"
+            f"0,0,{bop.obj_id(d.label)},{d.score:.4f},{' '.join(f'{v:.6f}' for v in T[:3, :3].ravel())},"
             f"{' '.join(f'{v:.3f}' for v in T[:3, 3] * 1000)},-1"
         )
     bop.atomic_write_bytes(paths["csv"], ("\n".join(rows) + "\n").encode())

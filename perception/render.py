@@ -19,6 +19,7 @@ from domains import catalogues
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS
 from domains.meshes import board_visual_files, button_files
+from domains.user_objects import MeshSpec
 from perception.camera import Intrinsics, gl_view
 
 
@@ -85,7 +86,16 @@ class ObjectRenderer:
         self.client = pb.connect(pb.DIRECT)
         self.bodies: dict[str, int] = {}
         for name in names:
-            if name in BOARDS:
+            spec = catalogues.spec(name)
+            if isinstance(spec, MeshSpec):  # a user's own object: its mesh, its colour or texture
+                vis = pb.createVisualShape(
+                    pb.GEOM_MESH, fileName=spec.mesh_file, rgbaColor=list(spec.rgba), physicsClientId=self.client
+                )
+                body = pb.createMultiBody(0, -1, vis, physicsClientId=self.client)
+                if spec.texture:
+                    tex = pb.loadTexture(spec.texture, physicsClientId=self.client)
+                    pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.client)
+            elif name in BOARDS:
                 vis = pb.createVisualShape(
                     pb.GEOM_MESH,
                     fileName=str(board_visual_files(BOARDS[name])),

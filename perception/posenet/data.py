@@ -8,6 +8,7 @@ height; scene_camera.json carries the camera-to-table transform each background'
 
 from __future__ import annotations
 
+import contextlib
 import json
 from dataclasses import dataclass
 from functools import cache
@@ -82,11 +83,15 @@ def class_info(root: Path) -> ClassInfo:
             f"{root}: no models/models_info.json; is this a BOP dataset from `teachcell dataset generate`?"
         )
     info = json.loads(info_file.read_text())
-    names_of = {v: k for k, v in bop.OBJ_IDS.items()}
     ids = sorted(int(k) for k in info)
+    names_of = {}
+    for i in ids:
+        with contextlib.suppress(KeyError):  # reported just below, with every id that is unknown
+            names_of[i] = bop.name_of_id(i)
     unknown = [i for i in ids if i not in names_of]
     if unknown:
-        raise DatasetError(f"{root}: object ids {unknown} are not in teachcell's catalogue (known: {sorted(names_of)})")
+        known = sorted(bop.OBJ_IDS.values())
+        raise DatasetError(f"{root}: object ids {unknown} are not in teachcell's catalogue (shipped: {known})")
     return ClassInfo(
         tuple(names_of[i] for i in ids),
         tuple(ids),

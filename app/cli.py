@@ -311,27 +311,47 @@ def cmd_perceive(args) -> int:
 
     if not args.calibration:
         raise CalibrationError("perceive needs --calibration FILE (OpenCV YAML or JSON with K, distortion, size)")
-    calibration = load_calibration(args.calibration)
-    bgr = cv2.imread(str(args.image), cv2.IMREAD_COLOR)
-    if bgr is None:
-        raise PerceptionError(f"{args.image}: not a readable image (JPEG, PNG, ...)")
-    try:
-        result = perceive_photo(
-            cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB),
-            calibration,
-            args.objects,
-            Path(args.checkpoint) if args.checkpoint else None,
-            args.marker_id,
-            args.marker_size,
-        )
-    except (PhotoError, FileNotFoundError) as exc:
-        raise PerceptionError(str(exc)) from exc
-    paths = write_outputs(result, Path(args.out), Path(args.image).name)
-    for d in result.detections:
-        xyz = ", ".join(f"{v * 1000:.1f}" for v in d.pose[:3, 3])
-        print(f"{d.label:>15} {d.name or '(ambiguous)':>15}  score {d.score:.2f}  table xyz ({xyz}) mm")
-    print("predicates: " + ", ".join(result.predicates))
-    print("wrote " + ", ".join(str(p) for p in paths.values()))
+    if Path(args.image).is_dir():  # a folder of photos: served one by one by the files camera
+        from perception.camera_backend import CameraError, FilesCamera
+
+        try:
+            camera = FilesCamera(args.image, args.calibration)
+        except CameraError as exc:
+            raise PerceptionError(str(exc)) from exc
+        photos = []
+        for path in camera.files:
+            try:
+                frame = camera.frame()
+            except CameraError as exc:
+                raise PerceptionError(str(exc)) from exc
+            photos.append((path, frame.rgb, Path(args.out) / path.stem))
+        calibration = camera.intrinsics
+    else:
+        calibration = load_calibration(args.calibration)
+        bgr = cv2.imread(str(args.image), cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise PerceptionError(f"{args.image}: not a readable image (JPEG, PNG, ...)")
+        photos = [(Path(args.image), cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), Path(args.out))]
+    for path, rgb, out in photos:
+        try:
+            result = perceive_photo(
+                rgb,
+                calibration,
+                args.objects,
+                Path(args.checkpoint) if args.checkpoint else None,
+                args.marker_id,
+                args.marker_size,
+            )
+        except (PhotoError, FileNotFoundError) as exc:
+            raise PerceptionError(f"{path}: {exc}") from exc
+        paths = write_outputs(result, out, path.name)
+        if len(photos) > 1:
+            print(f"{path.name}:")
+        for d in result.detections:
+            xyz = ", ".join(f"{v * 1000:.1f}" for v in d.pose[:3, 3])
+            print(f"{d.label:>15} {d.name or '(ambiguous)':>15}  score {d.score:.2f}  table xyz ({xyz}) mm")
+        print("predicates: " + ", ".join(result.predicates))
+        print("wrote " + ", ".join(str(p) for p in paths.values()))
     return 0
 
 
@@ -573,8 +593,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-budget-min", type=float, help="stop after this many minutes; re-run to go on")
     p.set_defaults(func=cmd_train)
 
-    p = sub.add_parser("perceive", help="one photo + its calibration -> detections, BOP19 CSV, predicates, overlay")
-    p.add_argument("image", help="photo (any camera) showing the table's marker")
+    p = sub.add_parser(
+        "perceive", help="a photo (or a folder of them) + calibration -> detections, BOP19 CSV, predicates, overlay"
+    )
+    p.add_argument("image", help="photo (any camera) showing the table's marker, or a folder of photos")
     p.add_argument("--calibration", help="its calibration (OpenCV YAML or JSON: K, distortion, width, height)")
     p.add_argument("--objects", default="buttons", help="object set: buttons (default) or screws")
     p.add_argument("--checkpoint", help="posenet model.pt (default: the shipped one)")

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from domains.meshes import write_obj
 from domains.objects import RestingPose
 
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
@@ -136,12 +137,18 @@ def add_object(
         raise ObjectError(f"{mesh_file}: not an OBJ, STL or PLY file")
     if texture is not None and not Path(texture).exists():
         raise ObjectError(f"{texture}: no such texture file")
-    try:
-        mesh = trimesh.load(mesh_file, force="mesh")
+    try:  # unprocessed, so the vertices along a texture seam keep their own UVs
+        loaded = trimesh.load(mesh_file, force="mesh", process=False, maintain_order=True)
     except Exception as exc:  # trimesh raises many kinds on a corrupt file
         raise ObjectError(f"{mesh_file}: unreadable mesh ({exc})") from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise ObjectError(f"{mesh_file}: no triangles in the file")
+    uv = getattr(loaded.visual, "uv", None)
+    if texture is not None and (uv is None or len(uv) != len(loaded.vertices)):
+        raise ObjectError(f"{mesh_file}: --texture needs a mesh with texture coordinates (an OBJ with vt lines)")
+    uv = np.asarray(uv) if texture is not None else None
+    # without a texture the vertices are merged, so a closed part is a closed surface (volume, mass)
+    mesh = loaded if uv is not None else trimesh.Trimesh(loaded.vertices, loaded.faces)
     mesh.apply_scale(UNITS[unit])
     size = mesh.extents.max()
     if not 0.002 <= size <= 1.0:
@@ -157,7 +164,7 @@ def add_object(
     existing = [s.obj_id for s in all_objects(folder.parent).values() if s.name != name]
     obj_id = max([FIRST_ID - 1, *existing]) + 1
     mesh_path = folder / "mesh.obj"
-    _atomic_write(mesh_path, mesh.export(file_type="obj", include_texture=texture is not None).encode())
+    write_obj(mesh_path, mesh.vertices, mesh.faces, uv)
     tex_path = None
     if texture is not None:
         tex_path = folder / f"texture{Path(texture).suffix.lower()}"

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 
 from app.cell import Cell
 from app.cli import main
@@ -105,3 +107,69 @@ def test_the_cell_and_the_dataset_use_the_added_object(catalogue, tmp_path):
     assert oid in ids
     info = json.loads((tmp_path / "ds" / "models" / "models_info.json").read_text())
     assert str(oid) in info and (tmp_path / "ds" / "models" / f"obj_{oid:06d}.ply").exists()
+
+
+def _tile_obj(path):
+    """A 40 x 40 x 10 mm tile (OBJ in mm) whose top face carries the whole texture."""
+    v, vt, faces = [], [], []
+
+    def quad(points, uv):
+        base = len(v)
+        v.extend(points)
+        vt.extend(uv)
+        faces.extend([(base, base + 1, base + 2), (base, base + 2, base + 3)])
+
+    a, h = 20, 5
+    quad([(-a, -a, h), (a, -a, h), (a, a, h), (-a, a, h)], [(0, 0), (1, 0), (1, 1), (0, 1)])
+    quad([(-a, -a, -h), (-a, a, -h), (a, a, -h), (a, -a, -h)], [(0.01, 0.01)] * 4)
+    corners = [(-a, -a), (a, -a), (a, a), (-a, a)]
+    for (x0, y0), (x1, y1) in zip(corners, corners[1:] + corners[:1], strict=True):
+        quad([(x0, y0, -h), (x1, y1, -h), (x1, y1, h), (x0, y0, h)], [(0.01, 0.01)] * 4)
+    lines = [f"v {x} {y} {z}" for x, y, z in v] + [f"vt {s} {t}" for s, t in vt]
+    lines += ["f " + " ".join(f"{i + 1}/{i + 1}" for i in f) for f in faces]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_a_textured_object_is_drawn_with_its_texture(catalogue, tmp_path, capsys):
+    import cv2
+    from PIL import Image
+
+    obj = _tile_obj(tmp_path / "tile.obj")
+    tex = np.zeros((64, 64, 3), np.uint8)
+    tex[:] = (0, 0, 255)  # BGR: red, with a blue half
+    tex[:, :32] = (255, 0, 0)
+    cv2.imwrite(str(tmp_path / "tile.png"), tex)
+    assert (
+        main(
+            ["objects", "add", "user_tile", "--mesh", str(obj), "--unit", "mm", "--texture", str(tmp_path / "tile.png")]
+        )
+        == 0
+    )
+    spec = user_objects.load("user_tile")
+    flat = max(spec.resting_poses, key=lambda r: r.pose[2, 2])  # lying with its textured face up
+    assert flat.pose[2, 2] > 0.99 and flat.pose[2, 3] == pytest.approx(0.005, abs=1e-6)
+    tiles = np.asarray(Image.open(Path(spec.mesh_file).parent / "preview.png").convert("RGB")).astype(int)
+    up = tiles[:, 320 * spec.resting_poses.index(flat) :][:, :320]
+    red = (up[..., 0] > 150) & (up[..., 2] < 80)
+    blue = (up[..., 2] > 150) & (up[..., 0] < 80)
+    assert red.sum() > 500 and blue.sum() > 500
+    plain = tmp_path / "plain.stl"
+    trimesh.creation.box((40.0, 40.0, 10.0)).export(plain)
+    assert (
+        main(
+            [
+                "objects",
+                "add",
+                "user_plain",
+                "--mesh",
+                str(plain),
+                "--unit",
+                "mm",
+                "--texture",
+                str(tmp_path / "tile.png"),
+            ]
+        )
+        == 2
+    )
+    assert "needs a mesh with texture coordinates" in capsys.readouterr().err

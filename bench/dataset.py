@@ -2,7 +2,7 @@
 
 Usage: python bench/dataset.py [--scenes 200] [--workers 2] [--resume]
 `--scenes` is the number of images (one BOP image each), made from 10 backgrounds captured in the cell
-(near). About 10 s for the default 200 images on this machine's two cores; the thesis's anchor,
+(near). About 10 s for the default 200 images, 45 s for 1000, on this machine's two cores; the thesis's anchor,
 BlenderProc, needs 1-4 s an image on a GPU.
 """
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 import os
+import struct
+import zlib
 from pathlib import Path
 
 import cv2
@@ -73,13 +75,26 @@ def atomic_write_png(path: Path, image: np.ndarray) -> None:
     atomic_write_bytes(path, buf.tobytes())
 
 
+def png_1bit(mask: np.ndarray) -> bytes:
+    """A boolean image as a 1-bit greyscale PNG (filter 0 on every row, zlib level 1).
+
+    Written here rather than by OpenCV because the masks are two per object per image and OpenCV's
+    1-bit path cost 0.9 ms each at 1280 x 720, where packing the bits and deflating the mostly-empty
+    rows takes a fraction of that; any PNG reader reads it (OpenCV as 0/255, others as 0/1)."""
+    h, w = mask.shape
+    rows = np.packbits(mask.astype(bool), axis=1)  # most significant bit first, as PNG packs them
+    raw = np.hstack([np.zeros((h, 1), np.uint8), rows]).tobytes()
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    header = struct.pack(">IIBBBBB", w, h, 1, 0, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 1)) + chunk(b"IEND", b"")
+
+
 def atomic_write_mask(path: Path, mask: np.ndarray) -> None:
-    """A 1-bit PNG (reads back as 0/255 in OpenCV, 0/1 elsewhere; BOP tools test > 0): 8x faster to
-    encode than an 8-bit one (measured 0.9 vs 7 ms at 1280 x 720)."""
-    ok, buf = cv2.imencode(".png", mask.astype(np.uint8) * 255, [cv2.IMWRITE_PNG_BILEVEL, 1])
-    if not ok:
-        raise OSError(f"could not encode {path}")
-    atomic_write_bytes(path, buf.tobytes())
+    """A mask as a 1-bit PNG (reads back as 0/255 in OpenCV, 0/1 elsewhere; BOP tools test > 0)."""
+    atomic_write_bytes(path, png_1bit(mask))
 
 
 def atomic_write_jpg(path: Path, image: np.ndarray, quality: int = 95) -> None:

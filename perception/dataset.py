@@ -22,7 +22,7 @@ from domains.buttons.catalogue import BOARDS, BUTTONS
 from perception import bop
 from perception.backgrounds import Background
 from perception.placement import PlacementConfig, PlacementLog, place_objects
-from perception.render import ObjectRenderer, full_mask, random_light
+from perception.render import ObjectRenderer, full_mask, random_light, window_of
 from perception.visibility import face_visible
 
 OBJECT_SETS = {
@@ -148,10 +148,24 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
         image = cv2.add(image, bank[dy : dy + image.shape[0], dx : dx + image.shape[1]], dtype=cv2.CV_8U)
     objects = []
     body_of_pixel = np.where(drawn, seg & ((1 << 24) - 1), -1)  # the low 24 bits hold the body id
+    windows = {name: window_of({name: cam}, k) for name, cam in poses.items()}
     for name, cam in poses.items():
-        full = full_mask(name, cam, k)
         visible = body_of_pixel == renderer.bodies[name]
-        objects.append({"name": name, "label": labels[name], "pose": cam.tolist(), "full": full, "visible": visible})
+        w = windows[name] or (0, 0, k.width, k.height)
+        alone = all(o == name or not _overlap(w, windows[o]) for o in poses)
+        # Nothing else projects near it: what was drawn of it is all of it (and the same pixels the
+        # render drew). Otherwise its silhouette is rasterised from the mesh.
+        full = visible.copy() if alone else full_mask(name, cam, k)
+        objects.append(
+            {
+                "name": name,
+                "label": labels[name],
+                "pose": cam.tolist(),
+                "full": full,
+                "visible": visible,
+                "window": w,
+            }
+        )
     slots = {}
     for p in placed:
         if p.name in BOARDS and p.name in poses:
@@ -221,11 +235,13 @@ def _write_image(out: Path, split: str, scene: int, im: int, result: dict) -> di
         bop.atomic_write_mask(folder / "mask" / f"{im:06d}_{g:06d}.png", obj["full"])
         bop.atomic_write_mask(folder / "mask_visib" / f"{im:06d}_{g:06d}.png", obj["visible"])
         gts.append(bop.gt_entry(obj["label"], np.array(obj["pose"])))
-        n_all, n_vis = int(obj["full"].sum()), int(obj["visible"].sum())
+        x0, y0, x1, y1 = obj["window"]  # both masks lie inside it: count and box on the crop
+        full, visible = obj["full"][y0:y1, x0:x1], obj["visible"][y0:y1, x0:x1]
+        n_all, n_vis = int(np.count_nonzero(full)), int(np.count_nonzero(visible))
         infos.append(
             {
-                "bbox_obj": bop.bbox(obj["full"]),
-                "bbox_visib": bop.bbox(obj["visible"]),
+                "bbox_obj": _shift(bop.bbox(full), x0, y0),
+                "bbox_visib": _shift(bop.bbox(visible), x0, y0),
                 "px_count_all": n_all,
                 "px_count_valid": n_all,
                 "px_count_visib": n_vis,
@@ -239,6 +255,14 @@ def _write_image(out: Path, split: str, scene: int, im: int, result: dict) -> di
         "placement": result["placement"],
         "names": [o["name"] for o in result["objects"] if o["label"]],
     }
+
+
+def _overlap(a, b) -> bool:
+    return b is not None and a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def _shift(box: list[int], x0: int, y0: int) -> list[int]:
+    return box if box[0] < 0 else [box[0] + x0, box[1] + y0, box[2], box[3]]
 
 
 class _Worker:

@@ -62,7 +62,7 @@ def full_mask(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> np.ndar
     return mask.astype(bool)
 
 
-def _window(poses: dict[str, np.ndarray], k: Intrinsics, margin: int = 4) -> tuple[int, int, int, int] | None:
+def window_of(poses: dict[str, np.ndarray], k: Intrinsics, margin: int = 4) -> tuple[int, int, int, int] | None:
     """Pixel window (x0, y0, x1, y1) covering every object's projected convex hull, or None."""
     lo, hi = np.array([np.inf, np.inf]), np.array([-np.inf, -np.inf])
     for name, pose in poses.items():
@@ -124,7 +124,7 @@ class ObjectRenderer:
         """
         rgb = np.zeros((k.height, k.width, 3), np.uint8)
         seg = np.full((k.height, k.width), -1, np.int32)
-        window = _window(poses, k)
+        window = window_of(poses, k)
         if window is None:
             return rgb, seg
         x0, y0, x1, y1 = window

@@ -80,7 +80,8 @@ class Cell:
         )
         self.table = pb.createMultiBody(0, table_col, table_vis, [cx, cy, -sz / 2], physicsClientId=c)
         pb.changeDynamics(self.table, -1, lateralFriction=0.6, physicsClientId=c)
-        self.marker = self._add_marker()
+        self.marker = self._add_marker(self.scene.marker)
+        self.extra_markers = [self._add_marker(m) for m in self.scene.extra_markers]
         self.robot = pb.loadURDF(
             str(URDF_PATH), [0, 0, 0], useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c
         )
@@ -122,11 +123,10 @@ class Cell:
         obstacles = {"table": self.table, "camera": self.camera_body, **self.bodies}
         self.checker = CollisionChecker(self.arm, obstacles)
 
-    def _add_marker(self) -> int:
-        m = self.scene.marker
+    def _add_marker(self, m) -> int:
         obj, png, _ = marker_files(m.id, m.size)
         vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), rgbaColor=[1, 1, 1, 1], physicsClientId=self.client)
-        pos, quat = P.to_xyz_quat(P.make((*m.xy, 0.0003), P.rot_z(m.yaw)))
+        pos, quat = P.to_xyz_quat(m.pose())
         body = pb.createMultiBody(0, -1, vis, pos, quat, physicsClientId=self.client)
         tex = pb.loadTexture(str(png), physicsClientId=self.client)
         pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.client)
@@ -243,8 +243,11 @@ class Cell:
         return None
 
     def marker_pose(self) -> np.ndarray:
-        m = self.scene.marker
-        return P.make((*m.xy, 0.0003), P.rot_z(m.yaw))
+        return self.scene.marker.pose()
+
+    def marker_layout(self) -> tuple[tuple[int, float, np.ndarray], ...]:
+        """(id, black side, world pose) of every marker the scene file declares, the table's first."""
+        return tuple((m.id, m.size, m.pose()) for m in (self.scene.marker, *self.scene.extra_markers))
 
     # -- the camera -----------------------------------------------------------------------------
     def render(

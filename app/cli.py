@@ -74,7 +74,7 @@ def _perception(args):
     if name == "oracle":
         options = {"noise_mm": args.noise_mm, "noise_deg": args.noise_deg, "dropout": args.dropout, "seed": args.seed}
     elif name == "posenet":
-        options = {"checkpoint": args.checkpoint, "prior": not args.no_prior}
+        options = {"checkpoint": args.checkpoint, "prior": not args.no_prior, "refine": not args.no_refine}
     try:
         return load(name, **options)
     except FileNotFoundError as exc:
@@ -169,6 +169,12 @@ def cmd_solve(args) -> int:
         "goals in simulator truth: "
         + ", ".join(f"{g}={'yes' if ok else 'NO'}" for g, ok in report.goals_in_truth.items())
     )
+    if report.table_error:
+        e = report.table_error
+        print(
+            f"table frame from {e['markers_declared']} marker(s): {e['marker_mm']:.2f} mm / {e['marker_deg']:.2f} deg "
+            f"off at the marker, {e['at_table_centre_mm']:.2f} mm at the table centre (against simulator truth)"
+        )
     print(
         f"result: {report.status}, {report.replans} re-plan(s), {report.wall_seconds:.1f} s wall, "
         f"{report.sim_seconds:.1f} s simulated"
@@ -484,6 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--dropout", type=float, default=0.0, help="oracle: probability a detection is dropped")
         p.add_argument("--checkpoint", help="posenet: model.pt from `teachcell train` (default: the shipped one)")
         p.add_argument("--no-prior", action="store_true", help="posenet: raw network poses, no support prior")
+        p.add_argument("--no-refine", action="store_true", help="posenet: no edge alignment after the prior")
         p.add_argument("--domain-dir", help="folder of skills.yaml and domain.pddl (default domains/buttons)")
 
     p = sub.add_parser("teach", help="carry out demonstrations and learn PDDL actions from them")

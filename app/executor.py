@@ -77,6 +77,7 @@ class CellExecutor:
             intrinsics=self.cell.scene.camera.intrinsics,
             camera_pose=self.cell.camera_pose,
             marker_pose=self.cell.marker_pose(),
+            markers=self.cell.marker_layout(),
             joint_angles=self.cell.backend.q(),
             finger_width=self.cell.backend.gripper_width(),
             believed_held=self.believed_held,

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from domains import pose as P
 from domains import user_objects
 from domains.buttons.catalogue import BOARDS, BUTTONS, CATALOGUE, slot_board
 from perception.camera import AZURE_KINECT_1280x720, Intrinsics
@@ -49,6 +50,20 @@ class MarkerSpec:
     xy: tuple[float, float] = (0.27, -0.33)
     yaw: float = 0.0
 
+    def pose(self) -> np.ndarray:
+        """World pose of the marker (its frame: centre, x along its top edge, z up), 0.3 mm proud."""
+        return P.make((*self.xy, 0.0003), P.rot_z(self.yaw))
+
+
+# Three more markers around the workspace, outside the regions parts are drawn from: one marker 66 cm
+# from the camera gives the table 4.7 mm and 1.2 degrees off (7.7 mm at the workspace centre, measured
+# in this cell); the four solved together pin it to a fraction of that (tests/test_markers.py).
+DEFAULT_EXTRA_MARKERS = (
+    MarkerSpec(id=1, xy=(0.27, 0.33)),
+    MarkerSpec(id=2, xy=(0.58, -0.31)),
+    MarkerSpec(id=3, xy=(0.58, 0.31)),
+)
+
 
 @dataclass(frozen=True)
 class CameraSpec:
@@ -67,6 +82,7 @@ class SceneSpec:
     camera: CameraSpec = field(default_factory=CameraSpec)
     table_size: tuple[float, float, float] = (1.2, 1.0, 0.05)
     table_centre: tuple[float, float] = (0.4, 0.0)
+    extra_markers: tuple[MarkerSpec, ...] = ()  # more markers on the table, for a better table pose
 
     def placement(self, name: str) -> Placement:
         for p in self.placements:
@@ -92,6 +108,7 @@ class SceneSpec:
             "seed": self.seed,
             "table": {"size": list(self.table_size), "centre": list(self.table_centre)},
             "marker": asdict(self.marker),
+            "extra_markers": [asdict(m) for m in self.extra_markers],
             "camera": cam,
             "objects": objects,
         }
@@ -156,7 +173,7 @@ def random_scene(
         resting = "side" if allow_side and u < slot_probability + side_probability else "upright"
         x, y = draw(name, BUTTON_REGION)
         placements.append(Placement(name, (x, y), float(rng.uniform(-np.pi, np.pi)), resting))
-    return SceneSpec(seed=seed, placements=tuple(placements), marker=marker)
+    return SceneSpec(seed=seed, placements=tuple(placements), marker=marker, extra_markers=DEFAULT_EXTRA_MARKERS)
 
 
 def _require(mapping: Any, key: str, where: str, kinds: type | tuple[type, ...], default: Any = ...) -> Any:
@@ -189,7 +206,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
     version = data.get("version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
         raise SceneError(f"{source}.version: unsupported scene version {version!r}; this build reads {SCHEMA_VERSION}")
-    known_top = {"version", "seed", "table", "marker", "camera", "objects"}
+    known_top = {"version", "seed", "table", "marker", "extra_markers", "camera", "objects"}
     for key in data:
         if key not in known_top:
             raise SceneError(f"{source}: unknown key {key!r}; valid keys: {', '.join(sorted(known_top))}")
@@ -206,6 +223,21 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
     )
     if not 0 <= marker.id < 50:
         raise SceneError(f"{source}.marker.id: {marker.id} is outside DICT_4X4_50 (valid: 0..49)")
+    extra = []
+    listed = _require(data, "extra_markers", source, list, [])
+    for i, e in enumerate(listed):
+        where = f"{source}.extra_markers[{i}]"
+        spec = MarkerSpec(
+            id=int(_require(e, "id", where, int)),
+            size=float(_require(e, "size", where, (int, float), 0.06)),
+            xy=_vector(e, "xy", where, 2),
+            yaw=float(_require(e, "yaw", where, (int, float), 0.0)),
+        )
+        if not 0 <= spec.id < 50:
+            raise SceneError(f"{where}.id: {spec.id} is outside DICT_4X4_50 (valid: 0..49)")
+        if spec.id in [marker.id, *(m.id for m in extra)]:
+            raise SceneError(f"{where}.id: marker id {spec.id} is used twice; each marker needs its own id")
+        extra.append(spec)
     c = data.get("camera", {})
     default_cam = CameraSpec()
     intr = c.get("intrinsics", asdict(default_cam.intrinsics)) if isinstance(c, dict) else None
@@ -264,7 +296,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
                 "numbering would flip"
             )
         placements.append(Placement(name, xy, yaw, resting))
-    return SceneSpec(seed, tuple(placements), marker, camera, table_size, table_centre)
+    return SceneSpec(seed, tuple(placements), marker, camera, table_size, table_centre, tuple(extra))
 
 
 def read_yaml(path: str | Path, what: str, error: type[ValueError]) -> Any:

@@ -50,6 +50,8 @@ class SolveReport:
     events: list[dict] = field(default_factory=list)
     faults: list[dict] = field(default_factory=list)
     tree: str = ""
+    # learned perception's table frame (from the markers) against simulator truth, judged by the supervisor
+    table_error: dict | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -83,6 +85,28 @@ def _first_references(actions: dict[str, LearnedAction], steps) -> dict[int, str
                 out[i] = bindings.get(ref, ref)
                 break
     return out
+
+
+def _table_error(cell: Cell, perception: Perception) -> dict | None:
+    """How far the camera-to-table transform the plugin last used is from truth: at the marker and at
+    a point of the workspace centre (where a part seen exactly would be placed)."""
+    seen = getattr(perception, "last", {}).get("marker_camera")
+    if seen is None:
+        return None
+    import numpy as np
+
+    from domains import pose as P
+
+    truth = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
+    shift, turn = P.error(seen, truth)
+    centre = np.array([*cell.scene.table_centre, 0.0, 1.0])
+    believed = cell.marker_pose() @ np.linalg.inv(seen) @ np.linalg.inv(cell.camera_pose) @ centre
+    return {
+        "marker_mm": round(shift * 1000, 3),
+        "marker_deg": round(float(np.degrees(turn)), 3),
+        "at_table_centre_mm": round(float(np.linalg.norm(believed[:3] - centre[:3]) * 1000), 3),
+        "markers_declared": 1 + len(cell.scene.extra_markers),
+    }
 
 
 def parse_goals(texts: list[str], objects: list[str]) -> list[Atom]:
@@ -164,6 +188,7 @@ def solve(
     if status == "success" and not success:
         status = "failed"  # the tree believed it; the simulator does not show it
     report = SolveReport(
+        table_error=_table_error(cell, perception),
         success=success,
         status=status,
         goals=[str(g) for g in goals],

@@ -49,6 +49,7 @@ def observation(cell):
         intrinsics=cell.scene.camera.intrinsics,
         camera_pose=cell.camera_pose,
         marker_pose=cell.marker_pose(),
+        markers=cell.marker_layout(),
         joint_angles=cell.arm.q(),
         finger_width=cell.gripper.width(),
     )
@@ -167,7 +168,7 @@ def main() -> None:
     p.add_argument("--ar-images", type=int, default=400)
     p.add_argument("--fps-frames", type=int, default=30)
     args = p.parse_args()
-    from perception.posenet.evaluate import _clean, _scores, _summary, evaluate
+    from perception.posenet.evaluate import VARIANTS, _clean, _scores, _summary, evaluate
     from perception.posenet.plugin import default_checkpoint
 
     checkpoint = str(args.checkpoint or default_checkpoint() or "")
@@ -199,6 +200,7 @@ def main() -> None:
             "seeds": f"{SEED_BASE}..{SEED_BASE + args.scenes - 1}",
             "raw": _summary(per_class, "raw"),
             "prior": _summary(per_class, "prior"),
+            "edges": _summary(per_class, "edges"),
             "slot_state_exact": sum(r["state_exact"] for r in recs) / max(1, len(recs)),
             "slot_atoms": atoms | {"precision": prec, "recall": rec_, "f1": 2 * prec * rec_ / max(1e-9, prec + rec_)},
             "marker_error_mm_mean": float(np.mean([r["marker_error_mm"] for r in recs])) if recs else None,
@@ -206,7 +208,7 @@ def main() -> None:
         }
         if args.data:
             m = evaluate(args.data, Path(checkpoint), Path(tmp) / "ar", limit=args.ar_images, overlays=0)
-            result["ar_test"] = {"data": str(args.data), "images": m["images"], "raw": m["raw"], "prior": m["prior"]}
+            result["ar_test"] = {"data": str(args.data), "images": m["images"], **{k: m[k] for k in VARIANTS}}
     result["config"] = {
         "scenes": args.scenes,
         "workers": args.workers,
@@ -216,7 +218,7 @@ def main() -> None:
     write_json(args.out / "posenet.json", _clean(result))
     for where in ("cell_scenes", "ar_test"):
         if where in result:
-            for key in ("raw", "prior"):
+            for key in VARIANTS:
                 a = result[where][key]["average"]
                 print(
                     f"{where} {key}: AP {a['ap']:.3f}  AD-S {a['ads_mm']:.2f} mm  ADD-S {100 * a['adds_correct']:.1f} %"

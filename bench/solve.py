@@ -84,6 +84,8 @@ def first_look(cell, plugin, goal_objects: set[str]) -> dict:
         cell.camera_pose,
         cell.arm.q(),
         cell.gripper.width(),
+        marker_pose=cell.marker_pose(),
+        markers=cell.marker_layout(),
     )
     dets = plugin.perceive(obs)
     truth = {n: cell.pose(n)[:3, 3] for n in cell.scene.object_names}

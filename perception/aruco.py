@@ -74,3 +74,39 @@ def check_photo(image: np.ndarray, K: np.ndarray, distortion, marker_id: int, si
     if sharp < MIN_SHARPNESS:
         raise MarkerNotFoundError(f"too blurred (variance of the Laplacian {sharp:.1f} < {MIN_SHARPNESS})")
     return found
+
+
+def detect_table(image: np.ndarray, K: np.ndarray, distortion, layout) -> MarkerPose:
+    """The table pose from every declared marker in view, solved together.
+
+    `layout` is [(id, black side, pose in the table frame)], the table's own marker first (identity).
+    The corners of all markers found go into one PnP, started from the best single-marker pose, so the
+    tilt is pinned by points spread across the table rather than by one marker's four corners. With a
+    single marker in view this is `detect` on it; none in view raises MarkerNotFoundError."""
+    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+    found = []
+    for marker_id, size, T_table_marker in layout:
+        try:
+            pose = detect(grey, K, distortion, marker_id, size)
+        except MarkerNotFoundError:
+            continue
+        s = size / 2
+        local = np.array([[-s, s, 0, 1], [s, s, 0, 1], [s, -s, 0, 1], [-s, -s, 0, 1]], np.float64)
+        found.append((pose, (local @ np.asarray(T_table_marker).T)[:, :3], T_table_marker))
+    if not found:
+        ids = ", ".join(str(m[0]) for m in layout)
+        raise MarkerNotFoundError(f"none of the table's markers ({ids}) found")
+    first, _, T_first = found[0]
+    start = first.camera_to_marker @ np.linalg.inv(T_first)
+    if len(found) == 1:
+        return MarkerPose(start, first.corners, first.reprojection_px)
+    points = np.vstack([pts for _, pts, _ in found])
+    pixels = np.vstack([p.corners for p, _, _ in found])
+    rvec, _ = cv2.Rodrigues(start[:3, :3])
+    dist = np.asarray(distortion, np.float64)
+    ok, rvec, tvec = cv2.solvePnP(points, pixels, K, dist, rvec, start[:3, 3].copy(), True, cv2.SOLVEPNP_ITERATIVE)
+    if not ok:
+        return MarkerPose(start, first.corners, first.reprojection_px)
+    proj, _ = cv2.projectPoints(points, rvec, tvec, K, dist)
+    err = float(np.linalg.norm(proj.reshape(-1, 2) - pixels, axis=1).mean())
+    return MarkerPose(P.make(tvec.ravel(), cv2.Rodrigues(rvec)[0]), pixels, err)

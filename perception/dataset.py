@@ -23,7 +23,7 @@ from perception import bop
 from perception.backgrounds import Background
 from perception.placement import PlacementConfig, PlacementLog, place_objects
 from perception.render import ObjectRenderer, full_mask, random_light, window_of
-from perception.visibility import face_visible
+from perception.visibility import face_readable
 
 OBJECT_SETS = {
     "buttons": ["board2", "board3", "red_button", "arrow_button", "safety_button"],
@@ -133,10 +133,7 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
             log.failures += 1  # outside this photo's view
             continue
         poses[p.name] = cam
-        label = p.label
-        if p.name in LOOK_ALIKES and not face_visible(cam, BUTTONS[p.name].face_centre):
-            label = bop.UNKNOWN
-        labels[p.name] = label
+        labels[p.name] = p.label
     renderer = _renderer(names + list(decoys))
     rgb, seg = renderer.render(poses, k, random_light(rng))
     image = background.image.copy()
@@ -149,8 +146,15 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     objects = []
     body_of_pixel = np.where(drawn, seg & ((1 << 24) - 1), -1)  # the low 24 bits hold the body id
     windows = {name: window_of({name: cam}, k) for name, cam in poses.items()}
+    unknown: dict[str, int] = {}
     for name, cam in poses.items():
         visible = body_of_pixel == renderer.bodies[name]
+        if name in LOOK_ALIKES and labels[name]:
+            spec = BUTTONS[name]
+            readable, why = face_readable(cam, spec.face_centre, spec.head.radius, k, visible)
+            if not readable:  # a look-alike whose design cannot be read is only "a button"
+                labels[name] = bop.UNKNOWN
+                unknown[why] = unknown.get(why, 0) + 1
         w = windows[name] or (0, 0, k.width, k.height)
         alone = all(o == name or not _overlap(w, windows[o]) for o in poses)
         # Nothing else projects near it: what was drawn of it is all of it (and the same pixels the
@@ -174,7 +178,7 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     for p in placed:
         if p.slot is not None and p.slot in slots and p.name in poses:
             slots[p.slot] = p.name
-    return {"image": image, "objects": objects, "slots": slots, "placement": asdict(log)}
+    return {"image": image, "objects": objects, "slots": slots, "placement": asdict(log), "unknown": unknown}
 
 
 def free_6d(names: list[str], rng: np.random.Generator, labelled: bool = True) -> list:
@@ -253,6 +257,7 @@ def _write_image(out: Path, split: str, scene: int, im: int, result: dict) -> di
         "gt_info": infos,
         "slots": result["slots"],
         "placement": result["placement"],
+        "unknown": result["unknown"],
         "names": [o["name"] for o in result["objects"] if o["label"]],
     }
 
@@ -346,6 +351,7 @@ def assemble(out: Path, backgrounds, splits, config: DatasetConfig, skipped) -> 
         bop.atomic_write_json(folder / "scene_semantic_gt.json", sem)
         counts[split] += len(rs)
     placement = {k: sum(r["placement"][k] for r in records) for k in ("attempts", "resamples", "failures")}
+    unknown = {why: sum(r.get("unknown", {}).get(why, 0) for r in records) for why in ("angle", "occluded", "small")}
     labels: dict[str, int] = {}
     for r in records:
         for g in r["gt"]:
@@ -358,6 +364,7 @@ def assemble(out: Path, backgrounds, splits, config: DatasetConfig, skipped) -> 
         "backgrounds_per_split": {s: splits.count(s) for s in SPLITS},
         "labels": labels,
         "placement": placement,
+        "unknown_button_because": unknown,
         "skipped_photos": [{"file": f, "reason": why} for f, why in skipped],
         "config": {**asdict(config), "split": list(config.split)},
         "marker_reprojection_px": [round(b.marker_error_px, 3) for b in backgrounds],

@@ -44,6 +44,8 @@ class Observation:
     # the inventory): learned perception puts the table where the scene says and the camera where the
     # marker in the image says, so a marker depth error moves parts sideways instead of off the table
     marker_pose: np.ndarray | None = None
+    # every marker the scene file declares, the table's first: (id, black side m, world pose)
+    markers: tuple = ()
 
 
 class TruthSource(Protocol):

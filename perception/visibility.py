@@ -24,3 +24,38 @@ def face_angle(camera_to_object: np.ndarray, face_centre: np.ndarray) -> float:
 
 def face_visible(camera_to_object: np.ndarray, face_centre: np.ndarray, beta: float = BETA) -> bool:
     return face_angle(camera_to_object, face_centre) >= np.pi / 2 + beta
+
+
+MIN_FACE_FRACTION = 0.5  # less of the face than this in view: the design cannot be read
+MIN_FACE_PX = 40  # a face smaller than this many pixels shows no design a network could read
+
+
+def face_mask(camera_to_object: np.ndarray, face_centre: np.ndarray, radius: float, k) -> np.ndarray:
+    """Pixels the face disc covers if nothing is in front of it (boolean image)."""
+    import cv2
+
+    t = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+    disc = np.column_stack([radius * np.cos(t), radius * np.sin(t), np.zeros_like(t)]) + face_centre
+    cam = disc @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
+    mask = np.zeros((k.height, k.width), np.uint8)
+    if np.any(cam[:, 2] <= 1e-3):
+        return mask.astype(bool)
+    cv2.fillConvexPoly(mask, np.round(k.project(cam) * 4).astype(np.int32), 1, cv2.LINE_8, shift=2)
+    return mask.astype(bool)
+
+
+def face_readable(
+    camera_to_object: np.ndarray, face_centre: np.ndarray, radius: float, k, visible: np.ndarray
+) -> tuple[bool, str]:
+    """Whether a look-alike's design can be read in this image, and if not why: the face turned away
+    (the angle rule), less than MIN_FACE_FRACTION of it in view (another part in front, the image
+    edge), or too few pixels of it."""
+    if not face_visible(camera_to_object, face_centre):
+        return False, "angle"
+    face = face_mask(camera_to_object, face_centre, radius, k)
+    total = int(np.count_nonzero(face))
+    if total < MIN_FACE_PX:
+        return False, "small"
+    if np.count_nonzero(face & visible) < MIN_FACE_FRACTION * total:
+        return False, "occluded"
+    return True, ""

@@ -268,3 +268,24 @@ def test_board_render_mesh_draws_the_same_board_without_slivers(name):
             assert np.mean(np.abs(rgb_a[both] - rgb_b[both]).max(axis=1) > 40) < 0.01  # same shading
     finally:
         pb.disconnect(client)
+
+
+def test_a_look_alike_is_unknown_when_most_of_its_face_is_hidden_or_tiny():
+    """The angle rule, and also: less than half the face in view (another part in front) or a face of a
+    few pixels makes a red or arrow button `unknown_button`."""
+    from perception.camera import AZURE_KINECT_1280x720 as k
+    from perception.visibility import face_mask, face_readable
+
+    spec = RED_BUTTON
+    facing = P.make((0.0, 0.0, 0.35), P.rot_x(np.pi))  # upright under a camera looking straight down
+    everything = np.ones((k.height, k.width), bool)
+    assert face_readable(facing, spec.face_centre, spec.head.radius, k, everything) == (True, "")
+    face = face_mask(facing, spec.face_centre, spec.head.radius, k)
+    cols = np.flatnonzero(face.any(axis=0))
+    covered = everything.copy()
+    covered[:, : cols[0] + int(0.6 * (cols[-1] - cols[0]))] = False  # a part in front of 60 % of it
+    assert face_readable(facing, spec.face_centre, spec.head.radius, k, covered) == (False, "occluded")
+    far = P.make((0.0, 0.0, 6.0), P.rot_x(np.pi))
+    assert face_readable(far, spec.face_centre, spec.head.radius, k, everything) == (False, "small")
+    away = P.make((0.0, 0.0, 0.35), P.rot_x(np.pi / 2 + 0.02))
+    assert face_readable(away, spec.face_centre, spec.head.radius, k, everything) == (False, "angle")

@@ -134,7 +134,14 @@ def test_auto_perception_says_which_plugin_it_chose(capsys):
     from perception.posenet.plugin import default_checkpoint
 
     args = SimpleNamespace(
-        perception="auto", checkpoint=None, no_prior=False, noise_mm=0.0, noise_deg=0.0, dropout=0.0, seed=0
+        perception="auto",
+        checkpoint=None,
+        no_prior=False,
+        no_refine=False,
+        noise_mm=0.0,
+        noise_deg=0.0,
+        dropout=0.0,
+        seed=0,
     )
     plugin = _perception(args)
     out = capsys.readouterr().out

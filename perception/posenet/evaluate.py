@@ -24,6 +24,10 @@ from perception.metrics import add, adi, average_precision, iou
 from perception.posenet.data import MIN_VISIBLE, hull_vertices, read_split
 from perception.posenet.plugin import table_poses
 from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
+from perception.refine import EdgeAligner
+
+# raw network poses; with the support prior; with the prior and edge alignment (what the plugin uses)
+VARIANTS = ("raw", "prior", "edges")
 
 POINTS = 1000
 
@@ -37,7 +41,7 @@ def _scores(rows: list[dict], classes, diameters, symmetric) -> dict:
         ap = average_precision([r["score"] for r in preds], [r["gt_cls"] == c for r in preds], len(truth))
         matched = [r for r in truth if r["pred_cls"] == c]
         m = {"n": len(truth), "detected": len(matched), "ap": ap}
-        for key in ("raw", "prior"):
+        for key in VARIANTS:
             ds = [r[f"adi_{key}"] for r in matched]
             m[f"ads_mm_{key}"] = float(np.mean(ds) * 1000) if ds else float("nan")
             m[f"adds_correct_{key}"] = sum(d < 0.1 * diameters[c] for d in ds) / len(truth) if truth else float("nan")
@@ -149,6 +153,7 @@ def evaluate_images(
         "preset": predictor.preset.name,
         "raw": _summary(per_class, "raw"),
         "prior": _summary(per_class, "prior"),
+        "edges": _summary(per_class, "edges"),
         "network_ms_mean": float(np.mean(times) * 1000) if times else float("nan"),
     }
     metrics["per_class"] = metrics["prior"]["per_class"]
@@ -173,8 +178,10 @@ def score_image(
     dets, timing = predictor.predict(f.rgb, f.K, f.T_cam_table, score_threshold)
     if f.T_cam_table is not None:
         prior = [f.T_cam_table @ T for T in table_poses(predictor, dets, f.T_cam_table)]
+        aligner = EdgeAligner(f.rgb, f.K, f.T_cam_table)
+        edges = [f.T_cam_table @ T for T in table_poses(predictor, dets, f.T_cam_table, aligner=aligner)]
     else:
-        prior = [d.T for d in dets]
+        prior = edges = [d.T for d in dets]
     elapsed = time.perf_counter() - t0
     gts = list(f.instances)
     gt_boxes = []
@@ -200,7 +207,7 @@ def score_image(
             g = gts[j]
             r = gt_rows[j]
             r.update(pred_cls=c, score=d.score)
-            for key, T in (("raw", d.T), ("prior", prior[i])):
+            for key, T in (("raw", d.T), ("prior", prior[i]), ("edges", edges[i])):
                 r[f"adi_{key}"] = adi(points[c], T[:3, :3], T[:3, 3], g.R, g.t)
                 r[f"add_{key}"] = add(points[c], T[:3, :3], T[:3, 3], g.R, g.t)
         else:

@@ -24,8 +24,9 @@ import numpy as np
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS
 from domains.objects import BoardSpec
-from perception.aruco import MarkerNotFoundError, detect
+from perception.aruco import MarkerNotFoundError, detect, detect_table
 from perception.plugin import Detection, Observation, Perception, TruthSource
+from perception.refine import EdgeAligner
 
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
 LOOK_ALIKES = ("red_button", "arrow_button")
@@ -126,15 +127,20 @@ def prior_poses(
     T_table_cam: np.ndarray,
     calibration: dict | None = None,
     skip: tuple[int, ...] = (),
+    aligner=None,
 ):
     """The support prior over one image's detections (table frame): boards flat on the table first,
     then each button seated in a detected board's slot if it stands on one and is upright, else onto
-    its most probable resting pose on the table; detections in `skip` (a part in the gripper) are left."""
+    its most probable resting pose on the table; detections in `skip` (a part in the gripper) are left.
+    With an `aligner` (perception/refine.py) each board is edge-aligned before the buttons are seated
+    on it, and each button left on the table is edge-aligned too."""
     out = list(poses)
     boards: dict[str, np.ndarray] = {}
     for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
         if labels[i] in BOARDS:
             out[i] = support_prior(labels[i], poses[i], T_table_cam)
+            if aligner is not None and labels[i] not in boards:
+                out[i] = aligner.board(labels[i], out[i])
             boards.setdefault(labels[i], out[i])
     for i, label in enumerate(labels):
         if label in BOARDS or _spec(label) is None or i in skip:
@@ -142,10 +148,12 @@ def prior_poses(
         rest = resting_pose_of(_spec(label), poses[i][:3, :3], calibration)
         seated = seat_prior(label, poses[i], T_table_cam, boards) if rest.name == "upright" else None
         out[i] = seated if seated is not None else support_prior(label, poses[i], T_table_cam, calibration)
+        if seated is None and aligner is not None and out[i] is not None:
+            out[i] = aligner.button(label, out[i])
     return out
 
 
-def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tuple[int, ...] = ()) -> list:
+def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tuple[int, ...] = (), aligner=None) -> list:
     """One image's detections in the table frame after the support prior, with the tilt calibration
     the predictor's checkpoint carries: the one way the plugin, the evaluation and the semantics study
     apply the prior."""
@@ -157,6 +165,7 @@ def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tupl
         T_table_cam,
         predictor.config.get("tilt_calibration"),
         skip,
+        aligner,
     )
 
 
@@ -196,6 +205,7 @@ class PosenetPerception(Perception):
         checkpoint: str | Path | None = None,
         score_threshold: float | None = None,
         prior: bool = True,
+        refine: bool = True,
         marker_id: int = MARKER_ID,
         marker_size: float = MARKER_SIZE,
     ):
@@ -206,7 +216,7 @@ class PosenetPerception(Perception):
             raise FileNotFoundError("posenet has no checkpoint: pass --checkpoint PATH (from `teachcell train`)")
         self.predictor = Predictor(path)
         self.checkpoint = path
-        self.score_threshold, self.prior = score_threshold, prior
+        self.score_threshold, self.prior, self.refine = score_threshold, prior, refine
         self.marker_id, self.marker_size = marker_id, marker_size
         self.last: dict = {}
 
@@ -216,7 +226,13 @@ class PosenetPerception(Perception):
         k = observation.intrinsics
         K = k.K
         try:
-            marker = detect(observation.image, K, k.distortion, self.marker_id, self.marker_size)
+            if len(observation.markers) > 1 and observation.marker_pose is not None:
+                # every declared marker in one solve: the table frame is the first marker's
+                to_table = np.linalg.inv(observation.marker_pose)
+                layout = [(i, size, to_table @ pose) for i, size, pose in observation.markers]
+                marker = detect_table(observation.image, K, k.distortion, layout)
+            else:
+                marker = detect(observation.image, K, k.distortion, self.marker_id, self.marker_size)
             T_cam_table = marker.camera_to_marker
             self._table = (T_cam_table, observation.camera_pose.copy())
             marker_seen = True
@@ -235,7 +251,8 @@ class PosenetPerception(Perception):
         if self.prior:
             held = observation.believed_held
             skip = tuple(i for i, d in enumerate(raw) if held and d.label in (held, "unknown_button"))
-            in_table = table_poses(self.predictor, raw, T_cam_table, skip)
+            aligner = EdgeAligner(observation.image, K, T_cam_table) if self.refine else None
+            in_table = table_poses(self.predictor, raw, T_cam_table, skip, aligner)
         else:
             in_table = [np.linalg.solve(T_cam_table, d.T) for d in raw]
         located = [(d.label, d.score, world_of_table @ T) for d, T in zip(raw, in_table, strict=True)]

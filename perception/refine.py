@@ -1,0 +1,155 @@
+"""Edge alignment: a network's pose, once on the table, slid and turned until the model's edges lie on
+the image's edges.
+
+After the support prior a part on the table has three unknowns left, x, y and the turn about the
+table's normal, and the network gets them to a few millimetres; a hole has 0.5 mm of clearance. The
+image holds better: a board's top outline, its hole rims and its near sides, a button's face rim, are
+sharp edges against the table. They are sampled as 3D points on the model; the image's Canny edges
+become a distance field (pixels to the nearest edge, truncated so an occluded stretch costs a bounded
+amount); the pose is searched coarse to fine over planar moves for the least mean distance. Only the
+image, the intrinsics and the markers' table frame are used.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import cv2
+import numpy as np
+
+from domains import catalogues
+from domains.buttons.catalogue import BOARDS, BUTTONS
+
+TRUNCATE_PX = 6.0
+SAMPLE_M = 0.002  # spacing of edge points along straight edges
+# (half-range m, step m, half-turn rad, turn step rad), coarse to fine; a board's whole half-turn is
+# searched (it is symmetric by 180 degrees), since the network's yaw can be tens of degrees off
+BOARD_STAGES = (
+    (0.015, 0.003, np.radians(90), np.radians(5)),
+    (0.003, 0.0006, np.radians(5), np.radians(1)),
+    (0.0008, 0.0002, np.radians(1), np.radians(0.25)),
+)
+BUTTON_STAGES = ((0.01, 0.002, 0.0, 0.0), (0.002, 0.0004, 0.0, 0.0), (0.0005, 0.0001, 0.0, 0.0))
+
+
+def edge_field(image_rgb: np.ndarray) -> np.ndarray:
+    """Pixels to the nearest image edge, truncated at TRUNCATE_PX (float32, image size)."""
+    grey = cv2.GaussianBlur(cv2.cvtColor(image_rgb, cv2.COLOR_RGB2GRAY), (0, 0), 1.0)
+    edges = cv2.Canny(grey, 30, 90)
+    return np.minimum(cv2.distanceTransform(255 - edges, cv2.DIST_L2, 3), TRUNCATE_PX)
+
+
+def _segment(a, b) -> np.ndarray:
+    n = max(2, int(np.ceil(np.linalg.norm(np.subtract(b, a)) / SAMPLE_M)) + 1)
+    return np.linspace(a, b, n)
+
+
+def _circle(radius: float, z: float, n: int = 48) -> np.ndarray:
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.column_stack([radius * np.cos(t), radius * np.sin(t), np.full(n, z)])
+
+
+@cache
+def board_edges(name: str) -> tuple[np.ndarray, tuple[tuple[np.ndarray, np.ndarray], ...]]:
+    """(points always in view: top outline and hole rims, ((a side's outward normal, its bottom and
+    vertical edge points), ...)) in the board frame."""
+    spec = BOARDS[name]
+    sx, sy, sz = (v / 2 for v in spec.size)
+    corners = [(-sx, -sy), (sx, -sy), (sx, sy), (-sx, sy)]
+    pairs = list(zip(corners, corners[1:] + corners[:1], strict=True))
+    top = [_segment((*a, sz), (*b, sz)) for a, b in pairs]
+    rims = [
+        _circle(spec.hole_radius + spec.chamfer, sz) + off[:3, 3] * [1, 1, 0] for off in spec.slot_offsets().values()
+    ]
+    normals = ([0, -1, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0])
+    sides = tuple(
+        (
+            np.array(n, float),
+            np.vstack([_segment((*a, -sz), (*b, -sz)), _segment((*a, -sz), (*a, sz)), _segment((*b, -sz), (*b, sz))]),
+        )
+        for (a, b), n in zip(pairs, normals, strict=True)
+    )
+    return np.vstack(top + rims), sides
+
+
+@cache
+def button_edges(name: str) -> np.ndarray:
+    """The rim of a button's top face, in its frame."""
+    head = catalogues.spec(name).parts[-1]
+    return _circle(head.radius, head.z + head.length / 2)
+
+
+def _board_points(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray:
+    always, sides = board_edges(name)
+    pts = [always]
+    for normal, side in sides:  # a side's edges count only where the side faces the camera
+        centre = pose[:3, :3] @ side.mean(axis=0) + pose[:3, 3]
+        if np.dot(pose[:3, :3] @ normal, centre - camera) < 0:
+            pts.append(side)
+    return np.vstack(pts)
+
+
+def _search(points, pose, T_cam_table, K, field, stages) -> tuple[np.ndarray, float, float]:
+    """Best planar move of `pose` (table frame) for the points: (pose, mean distance before, after)."""
+    h, w = field.shape
+    A, b = T_cam_table[:3, :3], T_cam_table[:3, 3]
+
+    # one pixel of border holding the truncation value: a point that leaves the image costs the most
+    padded = np.pad(field, 1, constant_values=TRUNCATE_PX).ravel()
+    A32, b32 = A.astype(np.float32), b.astype(np.float32)
+
+    def costs(local: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+        cam = (local.astype(np.float32) @ A32.T + b32)[None] + (offsets.astype(np.float32) @ A32.T)[:, None]
+        z = np.maximum(cam[..., 2], 1e-6)
+        u = np.clip(np.rint(K[0, 0] * cam[..., 0] / z + K[0, 2]) + 1, 0, w + 1).astype(np.int32)
+        v = np.clip(np.rint(K[1, 1] * cam[..., 1] / z + K[1, 2]) + 1, 0, h + 1).astype(np.int32)
+        return padded[v * (w + 2) + u].mean(axis=1)
+
+    start = float(costs(points @ pose[:3, :3].T + pose[:3, 3], np.zeros((1, 3)))[0])
+    best = pose.copy()
+    for stage, (reach, step, turn_reach, turn_step) in enumerate(stages):
+        sample = points[:: 3 if stage == 0 else 1]  # the coarse stage needs only every third point
+        steps = np.arange(-reach, reach + 1e-12, step)
+        offsets = np.array([(x, y, 0.0) for x in steps for y in steps])
+        turns = np.arange(-turn_reach, turn_reach + 1e-12, turn_step) if turn_step else np.zeros(1)
+        centre, cost = best.copy(), np.inf  # the grid holds the standstill, so a stage never loses ground
+        for turn in turns:
+            c, s = np.cos(turn), np.sin(turn)
+            R = centre[:3, :3] @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+            values = costs(sample @ R.T + centre[:3, 3], offsets)
+            i = int(np.argmin(values))
+            if values[i] < cost - 1e-9:
+                cost = float(values[i])
+                best = np.eye(4)
+                best[:3, :3], best[:3, 3] = R, centre[:3, 3] + offsets[i]
+    return best, start, float(costs(points @ best[:3, :3].T + best[:3, 3], np.zeros((1, 3)))[0])
+
+
+class EdgeAligner:
+    """Edge alignment in one image, for the support prior to call on each part it puts on the table."""
+
+    def __init__(self, image_rgb: np.ndarray, K: np.ndarray, T_cam_table: np.ndarray):
+        self.field = edge_field(image_rgb)
+        self.K, self.T_cam_table = K, T_cam_table
+        self.camera = np.linalg.inv(T_cam_table)[:3, 3]
+        self.log: list[dict] = []
+
+    def board(self, label: str, pose: np.ndarray) -> np.ndarray:
+        """A board lying flat, turned and slid onto its edges."""
+        if label not in BOARDS or pose[2, 2] < 0.99:
+            return pose
+        points = _board_points(label, pose, self.camera)
+        return self._note(label, pose, *_search(points, pose, self.T_cam_table, self.K, self.field, BOARD_STAGES))
+
+    def button(self, label: str, pose: np.ndarray) -> np.ndarray:
+        """A button standing on the table, slid onto its face rim."""
+        model = "red_button" if label == "unknown_button" else label  # the look-alikes share one body
+        if model not in BUTTONS or pose[2, 2] < 0.99:
+            return pose
+        found = _search(button_edges(model), pose, self.T_cam_table, self.K, self.field, BUTTON_STAGES)
+        return self._note(label, pose, *found)
+
+    def _note(self, label, pose, moved, before, after) -> np.ndarray:
+        shift = float(np.linalg.norm(moved[:3, 3] - pose[:3, 3]) * 1000)
+        self.log.append({"label": label, "edge_px": [round(before, 3), round(after, 3)], "moved_mm": round(shift, 3)})
+        return moved

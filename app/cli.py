@@ -72,7 +72,13 @@ def _perception(args):
                 why = f"posenet cannot be imported ({exc})"
         print(f"perception: {name} ({why})")
     if name == "oracle":
-        options = {"noise_mm": args.noise_mm, "noise_deg": args.noise_deg, "dropout": args.dropout, "seed": args.seed}
+        options = {
+            "noise_mm": args.noise_mm,
+            "noise_deg": args.noise_deg,
+            "dropout": args.dropout,
+            "seed": args.seed,
+            "hide_faces": getattr(args, "hide_faces", False),
+        }
     elif name == "posenet":
         options = {"checkpoint": args.checkpoint, "prior": not args.no_prior, "refine": not args.no_refine}
     try:
@@ -488,6 +494,11 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--noise-mm", type=float, default=0.0, help="oracle: pose noise sigma, mm")
         p.add_argument("--noise-deg", type=float, default=0.0, help="oracle: rotation noise sigma, degrees")
         p.add_argument("--dropout", type=float, default=0.0, help="oracle: probability a detection is dropped")
+        p.add_argument(
+            "--hide-faces",
+            action="store_true",
+            help="oracle: red and arrow buttons read as unknown_button unless held up to the camera",
+        )
         p.add_argument("--checkpoint", help="posenet: model.pt from `teachcell train` (default: the shipped one)")
         p.add_argument("--no-prior", action="store_true", help="posenet: raw network poses, no support prior")
         p.add_argument("--no-refine", action="store_true", help="posenet: no edge alignment after the prior")

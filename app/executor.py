@@ -13,6 +13,7 @@ import numpy as np
 
 from app.cell import PERCEIVE_Q, Cell
 from app.faults import FaultInjector
+from app.inspection import LOOK_ALIKES, apply_identities
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, seen_as, slot_board
 from domains.learn import WORLD, Move
@@ -64,6 +65,8 @@ class CellExecutor:
     use_perceive_pose: bool = True  # off only while a person holds the arm (kinesthetic teaching)
     released: str | None = None  # the part the last `open` let go of
     on_perceive: object = None  # callable(observation, detections, state) after every perception
+    identities: dict = field(default_factory=dict)  # look-alike -> where it was put back once identified
+    last_grasp_pose: np.ndarray | None = None  # the tool pose at the last closing that held a part
     _fresh: bool = False
     _state: frozenset = frozenset()
     _started: set = field(default_factory=set)
@@ -103,6 +106,7 @@ class CellExecutor:
         self.detections = self.perception.perceive(obs, truth)
         if self.faults is not None and action:
             self.detections = self.faults.perception(action, self.detections, self.references.get(action))
+        self.detections = apply_identities(self.detections, self.identities, obs.inventory)
         if self.believed_held is not None and obs.finger_width < MIN_HELD_WIDTH:
             self.events.append({"event": "lost grasp", "object": self.believed_held})
             self.believed_held = None
@@ -221,6 +225,8 @@ class CellExecutor:
     def gripper(self, command: str, expect: str | None, action: int = 0) -> str | None:
         self._fresh = False
         if command == "open":
+            if self.believed_held in LOOK_ALIKES:  # it stays where it is let go: remember which it is
+                self.identities[self.believed_held] = self.cell.backend.tcp_pose()[:3, 3].copy()
             self.cell.backend.open_gripper()
             self.released, self.believed_held = self.believed_held, None
             return None
@@ -234,4 +240,5 @@ class CellExecutor:
             self.cell.motion.move_linear(up, "retreat from miss", check=self.checks(expect))
             return f"grasp missed: the fingers closed to {grasp.width * 1000:.1f} mm with nothing between them"
         self.believed_held = expect
+        self.last_grasp_pose = self.cell.backend.tcp_pose()
         return None

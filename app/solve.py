@@ -15,6 +15,7 @@ from py_trees.common import Status
 from app.cell import Cell
 from app.executor import CellExecutor
 from app.faults import FaultInjector
+from app.inspection import inspect, needs_inspection
 from app.judge import truth_state
 from domains.atoms import Atom, VocabularyError, format_state
 from domains.buttons.predicates import vocabulary
@@ -30,7 +31,7 @@ DEFAULT_MAX_REPLANS = 3
 @dataclass
 class SolveReport:
     success: bool
-    status: str  # "success", "unsolvable", "failed", "invalid-plan"
+    status: str  # "success", "unsolvable", "failed", "invalid-plan", "ambiguous"
     goals: list[str]
     plan: list[str]
     plans: list[list[str]]
@@ -145,6 +146,16 @@ def solve(
     status, note, tree_text, replans = "failed", "", "", 0
     for attempt in range(max_replans + 1):
         state = executor.perceive()
+        wanted = needs_inspection(goals, executor.detections, cell.scene.object_names, executor.believed_held)
+        if wanted is not None:  # a goal names a look-alike perception cannot tell apart: look closer
+            seen = inspect(executor, by_name, wanted, log)
+            if seen == "ambiguous":
+                status = "ambiguous"
+                break
+            if seen not in ("confirmed", "other"):
+                log.append({"node": "inspect", "status": "FAILURE", "detail": seen})
+            executor._fresh = False
+            state = executor.perceive()
         result = plan(schemas, vocab, state, goals, planner)
         note = result.note
         plan_seconds.append(result.seconds)

@@ -190,11 +190,10 @@ def cmd_solve(args) -> int:
             f"tree: {args.tree_png}" if Path(args.tree_png).exists() else "tree: PNG skipped (graphviz `dot` missing)"
         )
     if args.report:
+        from domains import atomic
+
         out = Path(args.report)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(out.name + ".tmp")
-        tmp.write_text(json.dumps(report.to_dict(), indent=2, default=float) + "\n")
-        tmp.replace(out)
+        atomic.write_text(out, json.dumps(report.to_dict(), indent=2, default=float) + "\n")
         print(f"report: {out}")
     if args.record:
         print(f"episode: {args.record} (see it with: teachcell show {args.record})")

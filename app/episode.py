@@ -17,6 +17,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from domains import atomic
+from perception import bop
 from perception.camera import Intrinsics, look_at
 from perception.overlay import draw_perception
 from skills.trajectory import CONTROL_DT
@@ -28,18 +30,7 @@ GIF_FPS = 5
 
 
 def _atomic_json(path: Path, data) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=float) + "\n")
-    tmp.replace(path)
-
-
-def _atomic_png(path: Path, rgb: np.ndarray) -> None:
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-    if not ok:
-        raise OSError(f"could not encode {path}")
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(buf.tobytes())
-    tmp.replace(path)
+    atomic.write_text(path, json.dumps(data, indent=2, default=float) + "\n")
 
 
 class EpisodeRecorder:
@@ -84,7 +75,7 @@ class EpisodeRecorder:
         title = f"perception {n} at t = {obs.time:.1f} s"
         drawn = draw_perception(image, obs.intrinsics, obs.camera_pose, detections, predicates, title)
         name = f"perception/{n:03d}.png"
-        _atomic_png(self.out / name, drawn)
+        bop.atomic_write_png(self.out / name, cv2.cvtColor(drawn, cv2.COLOR_RGB2BGR))
         self.perceptions.append(
             {
                 "image": name,

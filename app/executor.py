@@ -13,9 +13,9 @@ import numpy as np
 
 from app.cell import PERCEIVE_Q, Cell
 from app.faults import FaultInjector
-from app.inspection import LOOK_ALIKES, apply_identities
+from app.inspection import apply_identities
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS, seen_as, slot_board
+from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, seen_as, slot_board
 from domains.learn import WORLD, Move
 from perception.plugin import Detection, Observation, Perception
 from perception.scene import MIN_HELD_WIDTH, SceneManager
@@ -43,6 +43,24 @@ def retarget(ref_pose: np.ndarray, relative: np.ndarray, symmetric: bool, world_
 def _height_above(target: np.ndarray, reached: np.ndarray) -> float:
     """How far short of `target` the tool stopped along its own axis (tool z points into the part)."""
     return float(-(P.inverse(target) @ reached)[2, 3])
+
+
+def observe(cell: Cell, with_image: bool = True, believed_held: str | None = None) -> Observation:
+    """What perception may be given in this cell: the camera's frame and calibration, the scene file's
+    inventory and markers, the robot's own signals, and what the executor believes it holds."""
+    frame = cell.camera().frame() if with_image else None
+    return Observation(
+        inventory=tuple(cell.scene.object_names),
+        image=None if frame is None else frame.rgb,
+        intrinsics=cell.scene.camera.intrinsics,
+        camera_pose=cell.camera_pose,
+        marker_pose=cell.marker_pose(),
+        markers=cell.marker_layout(),
+        joint_angles=cell.backend.q(),
+        finger_width=cell.backend.gripper_width(),
+        believed_held=believed_held,
+        time=cell.sim_time,
+    )
 
 
 JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
@@ -73,19 +91,7 @@ class CellExecutor:
 
     # -- perception ---------------------------------------------------------------------------
     def observation(self, with_image: bool) -> Observation:
-        frame = self.cell.camera().frame() if with_image else None
-        return Observation(
-            inventory=tuple(self.cell.scene.object_names),
-            image=None if frame is None else frame.rgb,
-            intrinsics=self.cell.scene.camera.intrinsics,
-            camera_pose=self.cell.camera_pose,
-            marker_pose=self.cell.marker_pose(),
-            markers=self.cell.marker_layout(),
-            joint_angles=self.cell.backend.q(),
-            finger_width=self.cell.backend.gripper_width(),
-            believed_held=self.believed_held,
-            time=self.cell.sim_time,
-        )
+        return observe(self.cell, with_image, self.believed_held)
 
     def go_to_perceive_pose(self) -> None:
         """Out of the camera's view of the workspace before looking (a no-op when already there)."""

@@ -15,13 +15,12 @@ import numpy as np
 
 from domains import pose as P
 from domains.atoms import Atom
-from domains.buttons.catalogue import BUTTONS
+from domains.buttons.catalogue import BUTTONS, LOOK_ALIKES
+from domains.buttons.catalogue import UNKNOWN_BUTTON as UNKNOWN
 from domains.planner import PlanStep
 from perception.plugin import Detection
 from skills.trees import plan_tree, setup_tree, tick_to_end
 
-LOOK_ALIKES = ("red_button", "arrow_button")
-UNKNOWN = "unknown_button"
 INSPECT_POSE = P.make((0.50, -0.02, 0.22), P.rot_x(np.pi))  # tool down, the held face up at the camera
 NEAR_TOOL = 0.06  # m: a detection this close to the tool is the held part
 SAME_PLACE = 0.015  # m: an unknown this close to where a part was put back is that part

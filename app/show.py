@@ -6,6 +6,8 @@ import html
 import json
 from pathlib import Path
 
+from domains import atomic
+
 
 def show(folder: str | Path) -> Path:
     """One static HTML page (no server, no network) of a recorded episode: `folder/index.html`.
@@ -64,7 +66,5 @@ def show(folder: str | Path) -> Path:
         "</script></body></html>"
     )
     out = folder / "index.html"
-    tmp = out.with_name("index.html.tmp")
-    tmp.write_text("\n".join(parts) + "\n")
-    tmp.replace(out)
+    atomic.write_text(out, "\n".join(parts) + "\n")
     return out

@@ -9,7 +9,6 @@ action library (skills.yaml + domain.pddl) is updated from it.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +19,7 @@ import yaml
 from app.cell import Cell
 from app.executor import CellExecutor
 from app.scene import SceneError, SceneSpec, parse_scene, random_scene, read_yaml
-from domains import library
+from domains import atomic, library
 from domains import pose as P
 from domains.atoms import Atom, format_state, parse_atom
 from domains.buttons.predicates import vocabulary
@@ -235,10 +234,7 @@ def recording_from_dict(data: dict, source: str) -> list[RecordedAction]:
 
 
 def save_recording(path: Path, demo: Demo, recorded: list[RecordedAction]) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(yaml.safe_dump(recording_dict(demo, recorded), sort_keys=False))
-    tmp.replace(path)
+    atomic.write_text(path, yaml.safe_dump(recording_dict(demo, recorded), sort_keys=False))
     return path
 
 

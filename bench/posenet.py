@@ -39,22 +39,6 @@ def _plugin(checkpoint: str):
     return _PLUGIN[checkpoint]
 
 
-def observation(cell):
-    from perception.plugin import Observation
-
-    frame = cell.render()
-    return Observation(
-        inventory=tuple(cell.scene.object_names),
-        image=frame.rgb,
-        intrinsics=cell.scene.camera.intrinsics,
-        camera_pose=cell.camera_pose,
-        marker_pose=cell.marker_pose(),
-        markers=cell.marker_layout(),
-        joint_angles=cell.arm.q(),
-        finger_width=cell.gripper.width(),
-    )
-
-
 def truth_instances(cell, classes, T_cam_world):
     from domains.buttons.catalogue import BUTTONS
     from perception.posenet.data import Instance
@@ -72,6 +56,7 @@ def truth_instances(cell, classes, T_cam_world):
 
 def cell_scene(seed: int, checkpoint: str) -> dict:
     from app.cell import Cell
+    from app.executor import observe
     from app.judge import truth_state
     from app.scene import random_scene
     from perception.posenet.evaluate import POINTS, Scored, score_image
@@ -80,7 +65,7 @@ def cell_scene(seed: int, checkpoint: str) -> dict:
     plugin = _plugin(checkpoint)
     classes = plugin.predictor.classes
     with Cell(random_scene(SEED_BASE + seed)) as cell:
-        obs = observation(cell)
+        obs = observe(cell)
         t0 = time.perf_counter()
         dets = plugin.perceive(obs)
         state = SceneManager(obs.inventory).state(dets, None, obs.finger_width)
@@ -114,12 +99,13 @@ def cell_scene(seed: int, checkpoint: str) -> dict:
 def fps(checkpoint: str, frames: int) -> dict:
     """End-to-end plugin rate on one cell scene (image in memory -> predicates)."""
     from app.cell import Cell
+    from app.executor import observe
     from app.scene import random_scene
     from perception.scene import SceneManager
 
     plugin = _plugin(checkpoint)
     with Cell(random_scene(SEED_BASE)) as cell:
-        obs = observation(cell)
+        obs = observe(cell)
     manager = SceneManager(obs.inventory)
     for _ in range(3):
         manager.state(plugin.perceive(obs))

@@ -74,19 +74,9 @@ def _posenet(checkpoint: str | None):
 def first_look(cell, plugin, goal_objects: set[str]) -> dict:
     """What the plugin makes of the start scene, checked against truth: per inventory object found,
     named right, position error (mm)."""
-    from perception.plugin import Observation
+    from app.executor import observe
 
-    frame = cell.render()
-    obs = Observation(
-        tuple(cell.scene.object_names),
-        frame.rgb,
-        cell.scene.camera.intrinsics,
-        cell.camera_pose,
-        cell.arm.q(),
-        cell.gripper.width(),
-        marker_pose=cell.marker_pose(),
-        markers=cell.marker_layout(),
-    )
+    obs = observe(cell)
     dets = plugin.perceive(obs)
     truth = {n: cell.pose(n)[:3, 3] for n in cell.scene.object_names}
     out = {}

@@ -6,13 +6,13 @@ both files are written atomically and always together, from the same list of act
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
+from domains import atomic
 from domains.atoms import Atom, Vocabulary
 from domains.learn import ActionSchema, GripperCommand, LearnedAction, Move
 from domains.pddl import domain_pddl
@@ -106,18 +106,11 @@ def from_dict(data: dict, source: str = "skills") -> list[LearnedAction]:
     return actions
 
 
-def _atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
 def save(actions: list[LearnedAction], vocab: Vocabulary, folder: Path = DOMAIN_DIR) -> tuple[Path, Path]:
     skills = folder / "skills.yaml"
     domain = folder / "domain.pddl"
-    _atomic(skills, yaml.safe_dump(to_dict(actions), sort_keys=False))
-    _atomic(domain, domain_pddl([a.schema for a in actions], vocab))
+    atomic.write_text(skills, yaml.safe_dump(to_dict(actions), sort_keys=False))
+    atomic.write_text(domain, domain_pddl([a.schema for a in actions], vocab))
     return skills, domain
 
 

@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 import trimesh
 
+from domains import atomic
 from domains.objects import BoardSpec, ButtonSpec
 
 SECTIONS = 64  # facets of a button's surface of revolution
@@ -38,12 +39,6 @@ def _key(*parts) -> str:
     return hashlib.sha1(repr(parts).encode()).hexdigest()[:12]
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
 def _atomic_write_image(path: Path, image: np.ndarray) -> None:
     tmp = path.with_name(path.stem + f".{os.getpid()}.tmp{path.suffix}")
     cv2.imwrite(str(tmp), image)
@@ -58,7 +53,7 @@ def write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarr
         lines += [f"f {a + 1}/{a + 1} {b + 1}/{b + 1} {c + 1}/{c + 1}" for a, b, c in faces]
     else:
         lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
-    _atomic_write_text(path, "\n".join(lines) + "\n")
+    atomic.write_text(path, "\n".join(lines) + "\n")
     return path
 
 
@@ -147,22 +142,22 @@ def _face_uvs(spec: ButtonSpec, mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.n
     return np.array(verts), np.array(faces), np.array(uvs)
 
 
-def board_files(spec: BoardSpec) -> Path:
-    """OBJ of the board as the static concave collision mesh."""
-    path = cache_dir() / f"{spec.name}_{_key(astuple(spec), HOLE_SECTIONS, 'circumscribed')}.obj"
+def _board_obj(spec: BoardSpec, make, *variant: str) -> Path:
+    path = cache_dir() / f"{spec.name}_{_key(astuple(spec), HOLE_SECTIONS, 'circumscribed', *variant)}.obj"
     if not path.exists():
-        mesh = board_mesh(spec)
+        mesh = make(spec)
         write_obj(path, mesh.vertices, mesh.faces)
     return path
+
+
+def board_files(spec: BoardSpec) -> Path:
+    """OBJ of the board as the static concave collision mesh."""
+    return _board_obj(spec, board_mesh)
 
 
 def board_visual_files(spec: BoardSpec) -> Path:
     """OBJ of the board for the renderers: the same surface with its top re-triangulated compactly."""
-    path = cache_dir() / f"{spec.name}_{_key(astuple(spec), HOLE_SECTIONS, 'circumscribed', 'rings8')}.obj"
-    if not path.exists():
-        mesh = board_render_mesh(spec)
-        write_obj(path, mesh.vertices, mesh.faces)
-    return path
+    return _board_obj(spec, board_render_mesh, "rings8")
 
 
 def board_render_mesh(spec: BoardSpec) -> trimesh.Trimesh:

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from domains import atomic
 from domains.meshes import write_obj
 from domains.objects import RestingPose
 
@@ -168,7 +169,7 @@ def add_object(
     tex_path = None
     if texture is not None:
         tex_path = folder / f"texture{Path(texture).suffix.lower()}"
-        _atomic_write(tex_path, Path(texture).read_bytes())
+        atomic.write_bytes(tex_path, Path(texture).read_bytes())
     volume = mesh.volume if mesh.is_watertight else mesh.convex_hull.volume
     spec = MeshSpec(
         name=name,
@@ -192,7 +193,7 @@ def add_object(
         "size_mm": (mesh.extents * 1000).round(3).tolist(),
         "rests": [{"name": n, "pose": list(p), "probability": prob} for n, p, prob in spec.rests],
     }
-    _atomic_write(folder / "object.json", (json.dumps(record, indent=2) + "\n").encode())
+    atomic.write_bytes(folder / "object.json", (json.dumps(record, indent=2) + "\n").encode())
     _load_record.cache_clear()
     return spec
 
@@ -244,9 +245,3 @@ def symmetry_transforms(spec: MeshSpec) -> dict:
             turns.append([c, -si, 0, 0, si, c, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1])
         return {"symmetries_discrete": turns}
     return {}
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)

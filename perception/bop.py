@@ -8,7 +8,6 @@ diameters and symmetries), `camera.json`, and per scene `rgb/`, `mask/`, `mask_v
 from __future__ import annotations
 
 import json
-import os
 import struct
 import zlib
 from pathlib import Path
@@ -16,11 +15,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from domains import catalogues
-from domains.buttons.catalogue import BOARDS
+from domains import atomic, catalogues
+from domains.buttons.catalogue import BOARDS, UNKNOWN_BUTTON
 from perception.camera import Intrinsics
 
-UNKNOWN = "unknown_button"
+UNKNOWN = UNKNOWN_BUTTON
 # ids are unique across object sets so a dataset's labels never depend on which set made it
 OBJ_IDS = {
     "board2": 1,
@@ -57,11 +56,7 @@ def name_of_id(oid: int) -> str:
     raise KeyError(f"BOP object id {oid} is neither shipped nor in the user catalogue")
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)
+atomic_write_bytes = atomic.write_bytes
 
 
 def atomic_write_json(path: Path, data) -> None:

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from domains.buttons.catalogue import BOARDS, BUTTONS
+from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES
 from perception import bop
 from perception.backgrounds import Background
 from perception.placement import PlacementConfig, PlacementLog, place_objects
@@ -31,7 +31,6 @@ OBJECT_SETS = {
 }
 DECOYS = {"buttons": (), "screws": ("m4x40_countersunk",)}  # rendered, never labelled
 LABELS = {"buttons": [*OBJECT_SETS["buttons"], "unknown_button"], "screws": OBJECT_SETS["screws"]}
-LOOK_ALIKES = ("red_button", "arrow_button")
 SPLITS = ("train", "val", "test")
 
 
@@ -395,6 +394,7 @@ def _marker_errors(backgrounds) -> dict | None:
 def preview(out: Path, records: list[dict]) -> Path:
     """A mosaic of the first images with each labelled object's 3D box drawn."""
     from perception.camera import Intrinsics
+    from perception.overlay import box_corners, draw_box
 
     tiles = []
     for r in records:
@@ -403,16 +403,12 @@ def preview(out: Path, records: list[dict]) -> Path:
         k = Intrinsics(img.shape[1], img.shape[0], K[0, 0], K[1, 1], K[0, 2], K[1, 2])
         for g in r["gt"]:
             name = bop.name_of_id(g["obj_id"])
-            lo, hi = bop.model_mesh(name).bounds
-            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            corners = box_corners(*bop.model_mesh(name).bounds)
             R = np.array(g["cam_R_m2c"]).reshape(3, 3)
             t = np.array(g["cam_t_m2c"]) / 1000
             uv = k.project(corners @ R.T + t).astype(int)
             colour = (0, 200, 255) if name == bop.UNKNOWN else (60, 220, 60)
-            for a in range(8):
-                for b in range(a + 1, 8):
-                    if bin(a ^ b).count("1") == 1:
-                        cv2.line(img, tuple(uv[a]), tuple(uv[b]), colour, 2, cv2.LINE_AA)
+            draw_box(img, uv, colour, 2)
             cv2.putText(img, name, tuple(uv[0]), cv2.FONT_HERSHEY_SIMPLEX, 0.6, colour, 2, cv2.LINE_AA)
         tiles.append(cv2.resize(img, (640, 360)))
     while len(tiles) % 3:

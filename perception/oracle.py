@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from domains.buttons.catalogue import LOOK_ALIKES, UNKNOWN_BUTTON
 from perception.plugin import Detection, Observation, Perception, TruthSource
 
-LOOK_ALIKES = ("red_button", "arrow_button")
 READABLE_HEIGHT = 0.12  # m above the table
 
 
@@ -53,7 +53,7 @@ class OraclePerception(Perception):
                 rotvec = self.rng.normal(0.0, np.radians(self.noise_deg), 3)
                 pose[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix() @ pose[:3, :3]
             if self.hide_faces and name in LOOK_ALIKES and pose[2, 3] < self.readable_height:
-                out.append(Detection("unknown_button", pose, 1.0, None))
+                out.append(Detection(UNKNOWN_BUTTON, pose, 1.0, None))
                 continue
             out.append(Detection(name, pose, 1.0, name))
         return out

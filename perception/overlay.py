@@ -18,9 +18,22 @@ UNKNOWN_COLOUR = (255, 180, 0)
 KNOWN_COLOUR = (60, 220, 60)
 
 
-def _box_corners(label: str) -> np.ndarray:
-    lo, hi = bop.model_mesh(label if label in bop.OBJ_IDS else "red_button").bounds
+def box_corners(lo, hi) -> np.ndarray:
+    """The eight corners of an axis-aligned box, corner i taking hi on axis k where bit k of i is set
+    (x the highest bit), so two corners share an edge exactly when their indices differ in one bit."""
     return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+
+
+def draw_box(img: np.ndarray, uv: np.ndarray, colour, thickness: int = 1) -> None:
+    """The twelve edges of a box whose eight corners (ordered as `box_corners`) project to `uv`."""
+    for a in range(8):
+        for b in range(a + 1, 8):
+            if bin(a ^ b).count("1") == 1:
+                cv2.line(img, tuple(uv[a]), tuple(uv[b]), colour, thickness, cv2.LINE_AA)
+
+
+def _box_corners(label: str) -> np.ndarray:
+    return box_corners(*bop.model_mesh(label if label in bop.OBJ_IDS else "red_button").bounds)
 
 
 def draw_perception(
@@ -43,10 +56,7 @@ def draw_perception(
         colour = UNKNOWN_COLOUR if d.label == bop.UNKNOWN else KNOWN_COLOUR
         pts = _box_corners(d.label) @ T[:3, :3].T + T[:3, 3]
         uv = intrinsics.project(pts).round().astype(int)
-        for a in range(8):
-            for b in range(a + 1, 8):
-                if bin(a ^ b).count("1") == 1:
-                    cv2.line(img, tuple(uv[a]), tuple(uv[b]), colour, 1, cv2.LINE_AA)
+        draw_box(img, uv, colour)
         rvec, _ = cv2.Rodrigues(T[:3, :3])
         cv2.drawFrameAxes(img, K, np.zeros(5), rvec, T[:3, 3], 0.03, 2)
         text = d.name or d.label

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from domains import catalogues
-from domains.buttons.catalogue import BOARDS, BUTTONS
+from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTTON
 
 TRUNCATE_PX = 6.0
 SAMPLE_M = 0.002  # spacing of edge points along straight edges
@@ -143,7 +143,7 @@ class EdgeAligner:
 
     def button(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A button standing on the table, slid onto its face rim."""
-        model = "red_button" if label == "unknown_button" else label  # the look-alikes share one body
+        model = LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label  # the look-alikes share one body
         if model not in BUTTONS or pose[2, 2] < 0.99:
             return pose
         found = _search(button_edges(model), pose, self.T_cam_table, self.K, self.field, BUTTON_STAGES)

@@ -104,7 +104,7 @@ class ObjectRenderer:
                 )
                 body = pb.createMultiBody(0, -1, vis, physicsClientId=self.client)
             else:
-                obj, png = button_files(catalogues.spec(name))
+                obj, png = button_files(spec)
                 vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), physicsClientId=self.client)
                 body = pb.createMultiBody(0, -1, vis, physicsClientId=self.client)
                 tex = pb.loadTexture(str(png), physicsClientId=self.client)

@@ -19,6 +19,7 @@ from typing import Protocol
 
 import numpy as np
 
+from domains import atomic
 from skills.gripper import GraspResult
 from skills.robot_model import ARM_ACCELERATION_LIMIT, ARM_JOINTS
 from skills.trajectory import JointTrajectory
@@ -140,8 +141,8 @@ class RecordRobot:
     gripper valve state, as `trajectory.csv` (format in docs/record_format.md) plus `episode.json`.
 
     It forwards to the backend it wraps (the simulated cell, or one day the real arm) and records the
-    commands as sent, including a guarded move cut short by its monitor and the hold that follows, so
-    the file is exactly the stream a controller would have to replay, tick by tick.
+    commands as sent, including a guarded move cut short by its monitor (which ends at the last sample
+    sent), so the file is exactly the stream a controller would have to replay, tick by tick.
     """
 
     name = "record"
@@ -180,12 +181,13 @@ class RecordRobot:
             return monitor(i) if monitor is not None else False
 
         ticks = self.inner.execute(trajectory, settle_steps, watch)
-        n = len(sent)
-        for i in range(n):
+        for i in range(len(sent)):
             self._row(trajectory.positions[i], trajectory.velocities[i])
             self.t += trajectory.dt
-        hold = self.inner.q() if n < len(trajectory.positions) else trajectory.positions[-1]
-        for _ in range(ticks - n):  # the hold while the servos settle
+        # the ticks beyond those sent are the hold at the last sample while the servos settle (a move
+        # stopped early by its monitor reports none: the controller holds where it stopped)
+        hold = trajectory.positions[-1]
+        for _ in range(ticks - len(sent)):
             self._row(hold, np.zeros(len(hold)))
             self.t += trajectory.dt
         self.write()
@@ -222,7 +224,7 @@ class RecordRobot:
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(RECORD_COLUMNS)
         w.writerows(self.rows)
-        _atomic_text(self.out / "trajectory.csv", buf.getvalue())
+        atomic.write_text(self.out / "trajectory.csv", buf.getvalue())
         meta = {
             "format": "teachcell-record/1",
             "robot": "Doosan A0509",
@@ -239,7 +241,7 @@ class RecordRobot:
             },
             "gripper_events": self.events,
         }
-        _atomic_text(self.out / "episode.json", json.dumps(meta, indent=2) + "\n")
+        atomic.write_text(self.out / "episode.json", json.dumps(meta, indent=2) + "\n")
 
 
 def read_record(folder: str | Path) -> tuple[np.ndarray, dict]:
@@ -251,9 +253,3 @@ def read_record(folder: str | Path) -> tuple[np.ndarray, dict]:
             raise ValueError(f"{folder / 'trajectory.csv'}: columns {header}, expected {RECORD_COLUMNS}")
     rows = np.loadtxt(folder / "trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
     return rows, json.loads((folder / "episode.json").read_text())
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)

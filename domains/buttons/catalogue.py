@@ -41,6 +41,9 @@ BOARD3 = BoardSpec(
 BUTTONS: dict[str, ButtonSpec] = {b.name: b for b in (RED_BUTTON, ARROW_BUTTON, SAFETY_BUTTON)}
 BOARDS: dict[str, BoardSpec] = {b.name: b for b in (BOARD2, BOARD3)}
 CATALOGUE: dict[str, ButtonSpec | BoardSpec] = {**BOARDS, **BUTTONS}
+# Told apart only by the design on their face; where it cannot be read, either is only "a button".
+LOOK_ALIKES = (RED_BUTTON.name, ARROW_BUTTON.name)
+UNKNOWN_BUTTON = "unknown_button"
 
 # Planning types: the most specific type of each constant is what demonstrations are lifted to.
 TYPE_PARENTS: dict[str, str | None] = {

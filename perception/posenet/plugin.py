@@ -22,14 +22,13 @@ from pathlib import Path
 import numpy as np
 
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS
+from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES
 from domains.objects import BoardSpec
 from perception.aruco import MarkerNotFoundError, detect, detect_table
 from perception.plugin import Detection, Observation, Perception, TruthSource
 from perception.refine import EdgeAligner
 
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
-LOOK_ALIKES = ("red_button", "arrow_button")
 DEFAULT_TILT_SIGMA = 20.0  # degrees: tilt error assumed for a network without a measured calibration
 SLOT_SNAP = 0.012  # m: a button centre this close to a slot's axis is taken to sit in it
 MARKER_ID, MARKER_SIZE = 0, 0.06

@@ -131,20 +131,16 @@ def draw_detections(
     truth: list[tuple[str, np.ndarray]] | None = None,
 ) -> np.ndarray:
     """Overlay 3D boxes: predictions in `colour`, ground truth (name, 4x4 camera pose) in green."""
+    from perception.overlay import box_corners, draw_box
     from perception.posenet.geometry import project
 
     img = image_rgb.copy()
 
     def box3d(name, T, col, text):
-        lo, hi = sizes[name]
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         if T[2, 3] <= 0.01:
             return
-        px = project(K, T, corners).round().astype(int)
-        for a in range(8):
-            for b in range(a + 1, 8):
-                if bin(a ^ b).count("1") == 1:
-                    cv2.line(img, tuple(px[a]), tuple(px[b]), col, 1, cv2.LINE_AA)
+        px = project(K, T, box_corners(*sizes[name])).round().astype(int)
+        draw_box(img, px, col)
         if text:
             cv2.putText(img, text, tuple(px.min(0)), cv2.FONT_HERSHEY_SIMPLEX, 0.4, col, 1, cv2.LINE_AA)
 

@@ -20,6 +20,7 @@ from domains import pose as P
 from domains import user_objects
 from domains.buttons.catalogue import BOARDS, BUTTONS, slot_board
 from domains.meshes import board_files, board_visual_files, button_files, marker_files
+from perception import lens
 from perception.camera import gl_view, look_at
 from perception.camera_backend import CameraFrame
 from skills.arm import Arm
@@ -258,25 +259,30 @@ class Cell:
         k = intrinsics or cam.intrinsics
         pose = self.camera_pose if camera_pose is None else camera_pose
         flags = 0 if segmentation else pb.ER_NO_SEGMENTATION_MASK
+        # a distorting lens: a wider pinhole canvas is drawn, then sampled through the lens
+        drawn = lens.distort_maps(k)[0] if lens.distorts(k) else k
         _, _, rgba, _, seg = pb.getCameraImage(
-            k.width,
-            k.height,
+            drawn.width,
+            drawn.height,
             viewMatrix=gl_view(pose),
-            projectionMatrix=k.gl_projection(),
+            projectionMatrix=drawn.gl_projection(),
             renderer=pb.ER_TINY_RENDERER,
             lightDirection=[0.4, -0.3, 1.0],
             shadow=0,
             flags=flags,
             physicsClientId=self.client,
         )
-        rgb = np.asarray(rgba, np.uint8).reshape(k.height, k.width, 4)[:, :, :3].copy()
+        rgb = np.asarray(rgba, np.uint8).reshape(drawn.height, drawn.width, 4)[:, :, :3].copy()
+        seg_arr = np.asarray(seg, np.int32).reshape(drawn.height, drawn.width) if segmentation else None
+        if drawn is not k:
+            rgb = lens.distort(rgb, k)
+            seg_arr = None if seg_arr is None else lens.distort(seg_arr, k, nearest=True)
         if cam.blur_sigma > 0:
             rgb = cv2.GaussianBlur(rgb, (0, 0), cam.blur_sigma)
         if cam.noise_sigma > 0:
             rng = rng or np.random.default_rng(int(self.sim_time * 1000) + (self.scene.seed or 0))
             noisy = rgb.astype(np.float32) + rng.normal(0, cam.noise_sigma, rgb.shape)
             rgb = np.clip(noisy, 0, 255).astype(np.uint8)
-        seg_arr = np.asarray(seg, np.int32).reshape(k.height, k.width) if segmentation else None
         return Frame(rgb, k, pose, self.sim_time, seg_arr)
 
     def camera(self) -> CellCamera:
@@ -296,7 +302,7 @@ class CellCamera:
     def __init__(self, cell: Cell):
         self.cell = cell
         self.intrinsics = cell.scene.camera.intrinsics
-        self.distortion = np.zeros(5)  # the simulated lens is ideal
+        self.distortion = np.asarray(self.intrinsics.distortion, float)  # the scene file's lens
 
     def frame(self) -> CameraFrame:
         f = self.cell.render()

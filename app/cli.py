@@ -277,6 +277,18 @@ def cmd_dataset(args) -> int:
     return 0
 
 
+def cmd_dataset_renders(args) -> int:
+    from app.cell_renders import RenderConfig, generate
+
+    if args.scenes < 1 or args.views < 1:
+        raise CalibrationError(f"--scenes and --views must be at least 1 (got {args.scenes}, {args.views})")
+    config = RenderConfig(scenes=args.scenes, views=args.views, seed=args.seed)
+    summary = generate(args.out, config, workers=args.workers)
+    print(f"renders: {args.out}: {summary['images_per_split']} images, labels {summary['labels']}")
+    print(f"skipped scenes: {len(summary['skipped_scenes'])}; preview: {Path(args.out) / 'preview.png'}")
+    return 0
+
+
 def _needs_posenet(what: str):
     try:
         import perception.posenet.train  # noqa: F401
@@ -451,17 +463,14 @@ def cmd_eval(args) -> int:
 def _region(text: str):
     """Where objects are placed, in the marker frame: `marker` (+-16 cm around it, the thesis's setup),
     `cell` (the cell's workspace, where solve finds its parts), or `x0,x1,y0,y1` in metres."""
-    from app.scene import BOARD_REGION, BUTTON_REGION, MarkerSpec
+    from app.scene import cell_region
     from perception.placement import PlacementConfig
 
     if text == "marker":
         return PlacementConfig()
     if text == "cell":
-        mx, my = MarkerSpec().xy
-        (x0, x1), (y0, y1) = (
-            (min(BUTTON_REGION[i][0], BOARD_REGION[i][0]), max(BUTTON_REGION[i][1], BOARD_REGION[i][1])) for i in (0, 1)
-        )
-        return PlacementConfig(x=(x0 - mx, x1 - mx), y=(y0 - my, y1 - my))
+        x, y = cell_region()
+        return PlacementConfig(x=x, y=y)
     try:
         x0, x1, y0, y1 = (float(v) for v in text.split(","))
     except ValueError:
@@ -594,6 +603,15 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     g.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     g.set_defaults(func=cmd_dataset)
+    r = dsub.add_parser(
+        "renders", help="labelled full cell renders (physics-settled scenes, simulator-truth labels) -> BOP dataset"
+    )
+    r.add_argument("--scenes", type=int, default=100, help="seeded random cell scenes (default 100)")
+    r.add_argument("--views", type=int, default=4, help="camera poses per scene, around the cell camera (default 4)")
+    r.add_argument("--out", required=True, help="dataset folder (re-run with the same arguments to resume)")
+    r.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    r.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    r.set_defaults(func=cmd_dataset_renders)
 
     p = sub.add_parser("train", help="train a posenet preset on a BOP dataset (resumes when re-run)")
     p.add_argument("--data", required=True, help="BOP dataset folder from `teachcell dataset generate`")

@@ -8,7 +8,7 @@ never flips inside a cell scene.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +18,7 @@ import yaml
 from domains import pose as P
 from domains import user_objects
 from domains.buttons.catalogue import BOARDS, BUTTONS, CATALOGUE, slot_board
-from perception.camera import AZURE_KINECT_1280x720, Intrinsics
+from perception.camera import AZURE_LIKE_DISTORTION, AZURE_KINECT_1280x720, Intrinsics
 
 SCHEMA_VERSION = 1
 BOARD_YAW_LIMIT = np.radians(60.0)
@@ -174,6 +174,27 @@ def random_scene(
         x, y = draw(name, BUTTON_REGION)
         placements.append(Placement(name, (x, y), float(rng.uniform(-np.pi, np.pi)), resting))
     return SceneSpec(seed=seed, placements=tuple(placements), marker=marker, extra_markers=DEFAULT_EXTRA_MARKERS)
+
+
+def cell_region() -> tuple[tuple[float, float], tuple[float, float]]:
+    """The cell's workspace (where random scenes put boards and buttons) in the table marker's frame:
+    ((x0, x1), (y0, y1)) in m. Datasets of the cell place or frame their parts in it."""
+    mx, my = MarkerSpec().xy
+    (x0, x1), (y0, y1) = (
+        (min(BUTTON_REGION[i][0], BOARD_REGION[i][0]), max(BUTTON_REGION[i][1], BOARD_REGION[i][1])) for i in (0, 1)
+    )
+    return (x0 - mx, x1 - mx), (y0 - my, y1 - my)
+
+
+def with_sensor(
+    spec: SceneSpec, noise_sigma: float = 2.0, blur_sigma: float = 0.6, distortion=AZURE_LIKE_DISTORTION
+) -> SceneSpec:
+    """`spec` seen by a camera with a real sensor's faults: grey-level noise, a little defocus and a
+    distorting lens. The held-out cell renders that judge perception use it, so nothing is scored on
+    images cleaner than a real camera gives."""
+    k = replace(spec.camera.intrinsics, distortion=tuple(float(c) for c in distortion))
+    camera = replace(spec.camera, intrinsics=k, noise_sigma=noise_sigma, blur_sigma=blur_sigma)
+    return replace(spec, camera=camera)
 
 
 def _require(mapping: Any, key: str, where: str, kinds: type | tuple[type, ...], default: Any = ...) -> Any:

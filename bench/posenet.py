@@ -3,9 +3,10 @@ and on an AR test split, raw network poses beside support-prior poses.
 
 Usage: python bench/posenet.py [--scenes 40] [--workers 1] [--resume] [--checkpoint PATH] [--data DIR]
        [--ar-images 400] [--fps-frames 30]
-`--scenes` full cell renders (physics-settled random scenes with seeds 5000 + i, never used for training;
-the camera's own sensor noise and blur), scored against simulator truth; each also gives the scene
-manager's predicates against the truth state. `--data` adds the test split of an AR dataset. FPS is
+`--scenes` full cell renders (physics-settled random scenes with seeds 5000 + i, never used for training,
+seen through `app.scene.with_sensor`'s camera: sensor noise, blur and a distorting lens, which the plugin
+undistorts from the calibration; `--ideal-camera` for none of it), scored against simulator truth; each
+also gives the scene manager's predicates against the truth state. `--data` adds the test split of an AR dataset. FPS is
 the plugin end to end (marker, crop, network, decode, prior, scene manager) on this CPU; `phi0` is
 timed with untrained weights (speed only: no phi0 checkpoint is trained on two cores). About 4 min for
 the defaults beside nothing else.
@@ -54,17 +55,18 @@ def truth_instances(cell, classes, T_cam_world):
     return out
 
 
-def cell_scene(seed: int, checkpoint: str) -> dict:
+def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
     from app.cell import Cell
     from app.executor import observe
     from app.judge import truth_state
-    from app.scene import random_scene
+    from app.scene import random_scene, with_sensor
     from perception.posenet.evaluate import POINTS, Scored, score_image
     from perception.scene import SceneManager
 
     plugin = _plugin(checkpoint)
     classes = plugin.predictor.classes
-    with Cell(random_scene(SEED_BASE + seed)) as cell:
+    spec = random_scene(SEED_BASE + seed)
+    with Cell(with_sensor(spec) if sensor else spec) as cell:
         obs = observe(cell)
         t0 = time.perf_counter()
         dets = plugin.perceive(obs)
@@ -73,8 +75,8 @@ def cell_scene(seed: int, checkpoint: str) -> dict:
         truth = truth_state(cell)
         T_cam_world = np.linalg.inv(cell.camera_pose)
         f = Scored(
-            obs.image,
-            obs.intrinsics.K,
+            plugin.last["image"],  # the undistorted frame, with the pinhole intrinsics it has
+            plugin.last["intrinsics"].K,
             plugin.last["marker_camera"],
             truth_instances(cell, classes, T_cam_world),
             seed,
@@ -139,12 +141,36 @@ def untrained_checkpoint(preset_name: str, like: str, folder: Path) -> str:
     return str(path)
 
 
+def cell_summary(recs: list[dict], checkpoint: str, scenes: int, sensor: bool) -> dict:
+    """Per-class and average AP / AD-S / ADD-S (raw, prior, edges) and slot-atom F1 over scored scenes."""
+    from perception.posenet.evaluate import _scores, _summary
+
+    classes = _plugin(checkpoint).predictor.classes
+    rows = [r for rec in recs for r in rec["rows"]]
+    per_class = _scores(rows, list(classes.names), classes.diameters, classes.symmetric)
+    atoms = {k: sum(r["slot_atoms"][k] for r in recs) for k in ("tp", "fp", "fn")}
+    prec = atoms["tp"] / max(1, atoms["tp"] + atoms["fp"])
+    rec_ = atoms["tp"] / max(1, atoms["tp"] + atoms["fn"])
+    return {
+        "N": len(recs),
+        "seeds": f"{SEED_BASE}..{SEED_BASE + scenes - 1}",
+        "camera": "sensor: noise 2, blur 0.6 px, lens AZURE_LIKE_DISTORTION" if sensor else "ideal",
+        "raw": _summary(per_class, "raw"),
+        "prior": _summary(per_class, "prior"),
+        "edges": _summary(per_class, "edges"),
+        "slot_state_exact": sum(r["state_exact"] for r in recs) / max(1, len(recs)),
+        "slot_atoms": atoms | {"precision": prec, "recall": rec_, "f1": 2 * prec * rec_ / max(1e-9, prec + rec_)},
+        "marker_error_mm_mean": float(np.mean([r["marker_error_mm"] for r in recs])) if recs else None,
+        "ambiguous_detections": sum(r["ambiguous"] for r in recs),
+    }
+
+
 class Work:
-    def __init__(self, checkpoint: str):
-        self.checkpoint = checkpoint
+    def __init__(self, checkpoint: str, sensor: bool):
+        self.checkpoint, self.sensor = checkpoint, sensor
 
     def __call__(self, seed: int) -> dict:
-        return cell_scene(seed, self.checkpoint)
+        return cell_scene(seed, self.checkpoint, self.sensor)
 
 
 def main() -> None:
@@ -152,9 +178,12 @@ def main() -> None:
     p.add_argument("--checkpoint", help="posenet checkpoint (default: the shipped one)")
     p.add_argument("--data", type=Path, help="AR dataset whose test split is scored too")
     p.add_argument("--ar-images", type=int, default=400)
-    p.add_argument("--fps-frames", type=int, default=30)
+    p.add_argument("--fps-frames", type=int, default=30, help="0: no speed measurement")
+    p.add_argument("--ideal-camera", action="store_true", help="cell scenes without noise, blur and lens")
+    p.add_argument("--tag", default="", help="results as posenet_TAG.json (to compare checkpoints)")
     args = p.parse_args()
-    from perception.posenet.evaluate import VARIANTS, _clean, _scores, _summary, evaluate
+    name = f"posenet_{args.tag}" if args.tag else "posenet"
+    from perception.posenet.evaluate import VARIANTS, _clean, evaluate
     from perception.posenet.plugin import default_checkpoint
 
     checkpoint = str(args.checkpoint or default_checkpoint() or "")
@@ -168,30 +197,17 @@ def main() -> None:
 
         result["training"] = json.loads(report.read_text()).get("training")
     with tempfile.TemporaryDirectory() as tmp:
-        result["fps"] = {
-            "lite": fps(checkpoint, args.fps_frames),
-            "phi0 (untrained, speed only)": fps(untrained_checkpoint("phi0", checkpoint, Path(tmp)), args.fps_frames),
-        }
-        print("fps:", {k: round(v["fps"], 1) for k, v in result["fps"].items()})
-        recs = run_scenes("posenet", Work(checkpoint), range(args.scenes), args.workers, args.resume, args.out)
-        plugin = _plugin(checkpoint)
-        classes = plugin.predictor.classes
-        rows = [r for rec in recs for r in rec["rows"]]
-        per_class = _scores(rows, list(classes.names), classes.diameters, classes.symmetric)
-        atoms = {k: sum(r["slot_atoms"][k] for r in recs) for k in ("tp", "fp", "fn")}
-        prec = atoms["tp"] / max(1, atoms["tp"] + atoms["fp"])
-        rec_ = atoms["tp"] / max(1, atoms["tp"] + atoms["fn"])
-        result["cell_scenes"] = {
-            "N": len(recs),
-            "seeds": f"{SEED_BASE}..{SEED_BASE + args.scenes - 1}",
-            "raw": _summary(per_class, "raw"),
-            "prior": _summary(per_class, "prior"),
-            "edges": _summary(per_class, "edges"),
-            "slot_state_exact": sum(r["state_exact"] for r in recs) / max(1, len(recs)),
-            "slot_atoms": atoms | {"precision": prec, "recall": rec_, "f1": 2 * prec * rec_ / max(1e-9, prec + rec_)},
-            "marker_error_mm_mean": float(np.mean([r["marker_error_mm"] for r in recs])) if recs else None,
-            "ambiguous_detections": sum(r["ambiguous"] for r in recs),
-        }
+        if args.fps_frames:
+            result["fps"] = {
+                "lite": fps(checkpoint, args.fps_frames),
+                "phi0 (untrained, speed only)": fps(
+                    untrained_checkpoint("phi0", checkpoint, Path(tmp)), args.fps_frames
+                ),
+            }
+            print("fps:", {k: round(v["fps"], 1) for k, v in result["fps"].items()})
+        work = Work(checkpoint, not args.ideal_camera)
+        recs = run_scenes(name, work, range(args.scenes), args.workers, args.resume, args.out)
+        result["cell_scenes"] = cell_summary(recs, checkpoint, args.scenes, not args.ideal_camera)
         if args.data:
             m = evaluate(args.data, Path(checkpoint), Path(tmp) / "ar", limit=args.ar_images, overlays=0)
             result["ar_test"] = {"data": str(args.data), "images": m["images"], **{k: m[k] for k in VARIANTS}}
@@ -200,8 +216,9 @@ def main() -> None:
         "workers": args.workers,
         "fps_frames": args.fps_frames,
         "ar_images": args.ar_images if args.data else 0,
+        "ideal_camera": args.ideal_camera,
     }
-    write_json(args.out / "posenet.json", _clean(result))
+    write_json(args.out / f"{name}.json", _clean(result))
     for where in ("cell_scenes", "ar_test"):
         if where in result:
             for key in VARIANTS:
@@ -209,7 +226,7 @@ def main() -> None:
                 print(
                     f"{where} {key}: AP {a['ap']:.3f}  AD-S {a['ads_mm']:.2f} mm  ADD-S {100 * a['adds_correct']:.1f} %"
                 )
-    print(f"slot atoms F1 {result['cell_scenes']['slot_atoms']['f1']:.3f}; wrote {args.out / 'posenet.json'}")
+    print(f"slot atoms F1 {result['cell_scenes']['slot_atoms']['f1']:.3f}; wrote {args.out / (name + '.json')}")
 
 
 if __name__ == "__main__":

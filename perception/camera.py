@@ -66,6 +66,10 @@ class Intrinsics:
 
 
 AZURE_KINECT_1280x720 = Intrinsics(1280, 720, 612.95, 612.92, 635.21, 367.68)
+# A mild Brown-Conrady lens (k1, k2, p1, p2, k3) for the held-out cell renders: chosen, not measured (the
+# reference gives no coefficients); it moves a point at 0.8 of the half-diagonal by about 13 px, the
+# order of a wide colour camera's residual distortion.
+AZURE_LIKE_DISTORTION = (0.09, -0.07, 0.0006, -0.0002, 0.0)
 
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
 

@@ -142,12 +142,29 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
         bank = _noise_bank(image.shape, config.noise_sigma, config.seed)
         dy, dx = (int(rng.integers(n)) for n in np.subtract(bank.shape[:2], image.shape[:2]) + 1)
         image = cv2.add(image, bank[dy : dy + image.shape[0], dx : dx + image.shape[1]], dtype=cv2.CV_8U)
-    objects = []
     body_of_pixel = np.where(drawn, seg & ((1 << 24) - 1), -1)  # the low 24 bits hold the body id
+    visible = {name: body_of_pixel == renderer.bodies[name] for name in poses}
+    objects, unknown = label_objects(poses, labels, visible, k)
+    slots = {}
+    for p in placed:
+        if p.name in BOARDS and p.name in poses:
+            for s in BOARDS[p.name].slot_names:
+                slots[s] = None
+    for p in placed:
+        if p.slot is not None and p.slot in slots and p.name in poses:
+            slots[p.slot] = p.name
+    return {"image": image, "objects": objects, "slots": slots, "placement": asdict(log), "unknown": unknown}
+
+
+def label_objects(poses: dict, labels: dict, visible_of: dict, k) -> tuple[list[dict], dict[str, int]]:
+    """Each object's record for `write_image`: its label (a look-alike whose face cannot be read becomes
+    `unknown_button`), camera-frame pose, visible mask (`visible_of`, from the render) and full mask.
+    Returns the records and why look-alikes were relabelled."""
+    objects = []
     windows = {name: window_of({name: cam}, k) for name, cam in poses.items()}
     unknown: dict[str, int] = {}
     for name, cam in poses.items():
-        visible = body_of_pixel == renderer.bodies[name]
+        visible = visible_of[name]
         if name in LOOK_ALIKES and labels[name]:
             spec = BUTTONS[name]
             readable, why = face_readable(cam, spec.face_centre, spec.head.radius, k, visible)
@@ -169,15 +186,7 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
                 "window": w,
             }
         )
-    slots = {}
-    for p in placed:
-        if p.name in BOARDS and p.name in poses:
-            for s in BOARDS[p.name].slot_names:
-                slots[s] = None
-    for p in placed:
-        if p.slot is not None and p.slot in slots and p.name in poses:
-            slots[p.slot] = p.name
-    return {"image": image, "objects": objects, "slots": slots, "placement": asdict(log), "unknown": unknown}
+    return objects, unknown
 
 
 def free_6d(names: list[str], rng: np.random.Generator, labelled: bool = True) -> list:
@@ -230,7 +239,7 @@ def random_backgrounds(k, n: int, seed: int) -> list[Background]:
     return [Background(random_background(k, rng), k, np.eye(4), f"random shapes {i}", 0.0) for i in range(n)]
 
 
-def _write_image(out: Path, split: str, scene: int, im: int, result: dict) -> dict:
+def write_image(out: Path, split: str, scene: int, im: int, result: dict) -> dict:
     folder = out / split / f"{scene:06d}"
     bop.atomic_write_jpg(folder / "rgb" / f"{im:06d}.jpg", cv2.cvtColor(result["image"], cv2.COLOR_RGB2BGR))
     gts, infos = [], []
@@ -276,7 +285,7 @@ class _Worker:
     def __call__(self, i: int) -> int:
         b = i % len(self.backgrounds)
         im = i // len(self.backgrounds)
-        record = _write_image(self.out, self.splits[b], b, im, make_image(i, self.backgrounds[b], self.config))
+        record = write_image(self.out, self.splits[b], b, im, make_image(i, self.backgrounds[b], self.config))
         record.update(
             {
                 "index": i,
@@ -325,6 +334,26 @@ def generate(
 def assemble(out: Path, backgrounds, splits, config: DatasetConfig, skipped) -> dict:
     """Scene files from the per-image records, deterministically ordered."""
     records = [json.loads((out / ".records" / f"{i:07d}.json").read_text()) for i in range(config.n)]
+    counts = write_scene_files(out, records)
+    summary = {
+        "images": config.n,
+        "images_per_split": counts,
+        "backgrounds": len(backgrounds),
+        "backgrounds_per_split": {s: splits.count(s) for s in SPLITS},
+        **label_counts(records),
+        "skipped_photos": [{"file": f, "reason": why} for f, why in skipped],
+        "config": {**asdict(config), "split": list(config.split)},
+        "marker_reprojection_px": [round(b.marker_error_px, 3) for b in backgrounds],
+        "marker_pose_error_vs_truth": _marker_errors(backgrounds),
+    }
+    bop.atomic_write_json(out / "dataset.json", summary)
+    preview(out, records[: min(12, len(records))])
+    return summary
+
+
+def write_scene_files(out: Path, records: list[dict]) -> dict[str, int]:
+    """The BOP scene files (camera, gt, gt_info, semantic gt) of every scene folder, from the per-image
+    records; returns the images per split. Shared by every generator that writes `write_image` records."""
     scenes: dict[tuple[str, int], list[dict]] = {}
     for r in records:
         scenes.setdefault((r["split"], r["scene"]), []).append(r)
@@ -349,6 +378,11 @@ def assemble(out: Path, backgrounds, splits, config: DatasetConfig, skipped) -> 
         bop.atomic_write_json(folder / "scene_gt_info.json", infos)
         bop.atomic_write_json(folder / "scene_semantic_gt.json", sem)
         counts[split] += len(rs)
+    return counts
+
+
+def label_counts(records: list[dict]) -> dict:
+    """How often each label was written, and the placement and unknown-relabel tallies."""
     placement = {k: sum(r["placement"][k] for r in records) for k in ("attempts", "resamples", "failures")}
     unknown = {why: sum(r.get("unknown", {}).get(why, 0) for r in records) for why in ("angle", "occluded", "small")}
     labels: dict[str, int] = {}
@@ -356,22 +390,7 @@ def assemble(out: Path, backgrounds, splits, config: DatasetConfig, skipped) -> 
         for g in r["gt"]:
             name = bop.name_of_id(g["obj_id"])
             labels[name] = labels.get(name, 0) + 1
-    summary = {
-        "images": config.n,
-        "images_per_split": counts,
-        "backgrounds": len(backgrounds),
-        "backgrounds_per_split": {s: splits.count(s) for s in SPLITS},
-        "labels": labels,
-        "placement": placement,
-        "unknown_button_because": unknown,
-        "skipped_photos": [{"file": f, "reason": why} for f, why in skipped],
-        "config": {**asdict(config), "split": list(config.split)},
-        "marker_reprojection_px": [round(b.marker_error_px, 3) for b in backgrounds],
-        "marker_pose_error_vs_truth": _marker_errors(backgrounds),
-    }
-    bop.atomic_write_json(out / "dataset.json", summary)
-    preview(out, records[: min(12, len(records))])
-    return summary
+    return {"labels": labels, "placement": placement, "unknown_button_because": unknown}
 
 
 def _marker_errors(backgrounds) -> dict | None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from perception import bop
+from perception import bop, lens
 from perception.camera import Intrinsics
 
 PANEL_WIDTH = 360
@@ -45,7 +45,8 @@ def draw_perception(
     title: str = "",
 ) -> np.ndarray:
     """The image with every detection's 3D box, axes (x red, y green, z blue, 3 cm) and name, and a
-    panel on the right listing the predicates perceived from them."""
+    panel on the right listing the predicates perceived from them. Drawn through the lens of
+    `intrinsics`, so a distorted frame gets boxes where its pixels are."""
     img = image_rgb.copy()
     K = intrinsics.K
     world_to_camera = np.linalg.inv(camera_pose)
@@ -55,10 +56,10 @@ def draw_perception(
             continue
         colour = UNKNOWN_COLOUR if d.label == bop.UNKNOWN else KNOWN_COLOUR
         pts = _box_corners(d.label) @ T[:3, :3].T + T[:3, 3]
-        uv = intrinsics.project(pts).round().astype(int)
+        uv = lens.project(intrinsics, pts).round().astype(int)
         draw_box(img, uv, colour)
         rvec, _ = cv2.Rodrigues(T[:3, :3])
-        cv2.drawFrameAxes(img, K, np.zeros(5), rvec, T[:3, 3], 0.03, 2)
+        cv2.drawFrameAxes(img, K, np.asarray(intrinsics.distortion, float), rvec, T[:3, 3], 0.03, 2)
         text = d.name or d.label
         if d.score < 1.0:
             text += f" {d.score:.2f}"

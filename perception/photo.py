@@ -17,6 +17,7 @@ import numpy as np
 
 from perception.camera import AZURE_KINECT_1280x720, Intrinsics
 from perception.dataset import OBJECT_SETS
+from perception.lens import undistort
 
 
 class PhotoError(ValueError):
@@ -39,10 +40,7 @@ def resample(image: np.ndarray, photo: Intrinsics, target: Intrinsics) -> np.nda
         raise PhotoError(
             f"photo is {image.shape[1]}x{image.shape[0]} but the calibration is for {photo.width}x{photo.height}"
         )
-    maps = cv2.initUndistortRectifyMap(
-        photo.K, np.asarray(photo.distortion, float), None, target.K, (target.width, target.height), cv2.CV_32FC1
-    )
-    return cv2.remap(image, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+    return undistort(image, photo, target)
 
 
 def trained_intrinsics(config: dict) -> Intrinsics:

@@ -29,6 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SHRINK = [
     (r"--n \d+", "--n 6"),
     (r"--capture \d+", "--capture 3"),
+    (r"--scenes \d+", "--scenes 2"),
+    (r"--views \d+", "--views 1"),
     (r"--workers \d+", "--workers 1"),
     (r"--time-budget-min \d+", "--time-budget-min 5 --epochs 1 --steps-per-epoch 2 --batch 2"),
 ]
@@ -99,6 +101,7 @@ PRODUCES = {
     "--out out/screwdataset": "out/screwdataset/dataset.json",
     "--out out/with_bracket": "out/with_bracket/models/obj_000100.ply",
     "--out data/cell4k": "data/cell4k/dataset.json",
+    "--out data/render4k": "data/render4k/preview.png",
     "--out runs/cell_lite ": "runs/cell_lite/model.pt",
     "--out runs/cell_lite/eval": "runs/cell_lite/eval/metrics.json",
     "--out runs/cell_lite/semantics": "runs/cell_lite/semantics/semantics.json",

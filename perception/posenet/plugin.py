@@ -24,6 +24,7 @@ import numpy as np
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES
 from domains.objects import BoardSpec
+from perception import lens
 from perception.aruco import MarkerNotFoundError, detect, detect_table
 from perception.plugin import Detection, Observation, Perception, TruthSource
 from perception.refine import EdgeAligner
@@ -222,16 +223,18 @@ class PosenetPerception(Perception):
     def perceive(self, observation: Observation, truth: TruthSource | None = None) -> list[Detection]:
         if observation.image is None or observation.intrinsics is None or observation.camera_pose is None:
             raise ValueError("posenet needs the camera image, its intrinsics and the camera's calibrated pose")
-        k = observation.intrinsics
+        k, image = observation.intrinsics, observation.image
+        if lens.distorts(k):  # the network, the marker and the edges all work on the pinhole image
+            image, k = lens.undistort(image, k), lens.pinhole(k)
         K = k.K
         try:
             if len(observation.markers) > 1 and observation.marker_pose is not None:
                 # every declared marker in one solve: the table frame is the first marker's
                 to_table = np.linalg.inv(observation.marker_pose)
                 layout = [(i, size, to_table @ pose) for i, size, pose in observation.markers]
-                marker = detect_table(observation.image, K, k.distortion, layout)
+                marker = detect_table(image, K, k.distortion, layout)
             else:
-                marker = detect(observation.image, K, k.distortion, self.marker_id, self.marker_size)
+                marker = detect(image, K, k.distortion, self.marker_id, self.marker_size)
             T_cam_table = marker.camera_to_marker
             self._table = (T_cam_table, observation.camera_pose.copy())
             marker_seen = True
@@ -242,7 +245,7 @@ class PosenetPerception(Perception):
             if last is None or not np.allclose(last[1], observation.camera_pose):
                 raise ValueError(f"posenet cannot frame the table: {exc}") from exc
             T_cam_table, marker_seen = last[0], False
-        raw, timing = self.predictor.predict(observation.image, K, T_cam_table, self.score_threshold)
+        raw, timing = self.predictor.predict(image, K, T_cam_table, self.score_threshold)
         if observation.marker_pose is not None:
             world_of_table = observation.marker_pose
         else:
@@ -250,13 +253,20 @@ class PosenetPerception(Perception):
         if self.prior:
             held = observation.believed_held
             skip = tuple(i for i, d in enumerate(raw) if held and d.label in (held, "unknown_button"))
-            aligner = EdgeAligner(observation.image, K, T_cam_table) if self.refine else None
+            aligner = EdgeAligner(image, K, T_cam_table) if self.refine else None
             in_table = table_poses(self.predictor, raw, T_cam_table, skip, aligner)
         else:
             in_table = [np.linalg.solve(T_cam_table, d.T) for d in raw]
         located = [(d.label, d.score, world_of_table @ T) for d, T in zip(raw, in_table, strict=True)]
         dets = self._name(located, observation.inventory)
-        self.last = {"raw": raw, "timing": timing, "marker_camera": T_cam_table, "marker_seen": marker_seen}
+        self.last = {
+            "raw": raw,
+            "timing": timing,
+            "marker_camera": T_cam_table,
+            "marker_seen": marker_seen,
+            "image": image,  # what the network saw (undistorted), with its pinhole intrinsics
+            "intrinsics": k,
+        }
         return dets
 
     def _name(self, located, inventory) -> list[Detection]:

@@ -1,0 +1,96 @@
+"""AR composites vs labelled full cell renders as training data, at the same compute (the thesis's first
+open question), judged on held-out cell scenes seen through a real sensor.
+
+Usage: python bench/ar_vs_renders.py --ar DIR --renders DIR [--minutes 14] [--samples 3200]
+       [--runs runs/ar_vs_renders] [--scenes 30] [--workers 1] [--resume]
+Each arm trains the `lite` preset from the same pretrained start with the same optimiser, patience and
+wall-clock budget on this machine, and an epoch of the same number of samples (`--samples`), so the
+checkpoint each keeps has seen as many images; run it with nothing else on the CPU. Both are then scored
+by `bench/posenet.py`'s held-out cell scenes (seeds 5000 + i, noise, blur and a distorting lens) and on
+each dataset's held-out images (AR: the test split, backgrounds unseen; renders: the validation scenes;
+`--val-images` of each), so each gap reads both ways. A finished arm
+(`RUN/model.pt` and `RUN/arm.json` with the same settings) is not trained again. About 2 x minutes + 6
+min for the defaults.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.common import machine, parser, run_scenes, write_json  # noqa: E402
+from bench.posenet import Work, cell_summary  # noqa: E402
+
+
+def _train(data: Path, run: Path, minutes: float, samples: int) -> dict:
+    from perception.posenet.train import TrainConfig, train
+
+    settings = {"data": str(data), "minutes": minutes, "samples": samples}
+    done = run / "arm.json"
+    if (run / "model.pt").exists() and done.exists() and json.loads(done.read_text()) == settings:
+        return settings
+    cfg = TrainConfig(
+        data=str(data), preset="lite", patience=2, steps_per_epoch=samples // 8, time_budget_s=minutes * 60
+    )
+    result = train(cfg, run)
+    write_json(done, settings)
+    print(f"{run.name}: {result['epochs_done']} epochs in {result['elapsed_s'] / 60:.1f} min")
+    return settings
+
+
+def main() -> None:
+    p = parser(__doc__.splitlines()[0], scenes=30)
+    p.add_argument("--ar", type=Path, required=True, help="AR dataset (teachcell dataset generate)")
+    p.add_argument("--renders", type=Path, required=True, help="render dataset (teachcell dataset renders)")
+    p.add_argument("--minutes", type=float, default=14.0, help="training budget per arm (default 14)")
+    p.add_argument("--samples", type=int, default=3200, help="training samples per epoch (default 3200)")
+    p.add_argument("--runs", type=Path, default=Path("runs/ar_vs_renders"))
+    p.add_argument("--val-images", type=int, default=200)
+    args = p.parse_args()
+    from perception.posenet.evaluate import VARIANTS, _clean, evaluate
+
+    arms = {"ar": args.ar, "renders": args.renders}
+    result: dict = {"benchmark": "ar_vs_renders", "machine": machine(), "arms": {}}
+    for arm, data in arms.items():
+        run = args.runs / arm
+        settings = _train(data, run, args.minutes, args.samples)
+        checkpoint = str(run / "model.pt")
+        history = json.loads((run / "history.json").read_text())
+        recs = run_scenes(
+            f"ar_vs_renders_{arm}", Work(checkpoint, True), range(args.scenes), args.workers, args.resume, args.out
+        )
+        entry = {
+            "training": settings | {"epochs_kept": len(history), "val_loss": history[-1]["val_loss"]},
+            "cell_scenes": cell_summary(recs, checkpoint, args.scenes, True),
+        }
+        with tempfile.TemporaryDirectory() as tmp:
+            for other, odata in arms.items():
+                split = "test" if (odata / "test").is_dir() else "val"  # AR: backgrounds unseen by both
+                m = evaluate(odata, Path(checkpoint), Path(tmp) / other, split=split, limit=args.val_images, overlays=0)
+                entry[f"{other}_held_out"] = {"split": split, "images": m["images"], **{k: m[k] for k in VARIANTS}}
+        result["arms"][arm] = entry
+    result["config"] = vars(args) | {
+        "ar": str(args.ar),
+        "renders": str(args.renders),
+        "runs": str(args.runs),
+        "out": str(args.out),
+    }
+    write_json(args.out / "ar_vs_renders.json", _clean(result))
+    for arm, entry in result["arms"].items():
+        for where in ("cell_scenes", "ar_held_out", "renders_held_out"):
+            for key in ("raw", "edges"):
+                a = entry[where][key]["average"]
+                print(
+                    f"{arm:8s} {where:12s} {key:5s}: AP {a['ap']:.3f}  AD-S {a['ads_mm']:.2f} mm  "
+                    f"ADD-S {100 * a['adds_correct']:.1f} %"
+                )
+        print(f"{arm:8s} slot atoms F1 {entry['cell_scenes']['slot_atoms']['f1']:.3f}")
+    print(f"wrote {args.out / 'ar_vs_renders.json'}")
+
+
+if __name__ == "__main__":
+    main()

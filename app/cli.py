@@ -240,10 +240,11 @@ def cmd_dataset(args) -> int:
     from app.cell import Cell
     from app.scene import SceneSpec
     from perception.backgrounds import capture, load_backgrounds, load_calibration
-    from perception.dataset import DatasetConfig, generate, object_set
+    from perception.dataset import DatasetConfig, decoy_names, generate, object_set
 
     try:
         object_set(args.objects)
+        decoy_names(args.decoys)
     except ValueError as exc:
         raise CalibrationError(str(exc)) from None
     if args.mode == "dr":
@@ -269,7 +270,13 @@ def cmd_dataset(args) -> int:
         print(f"skipped {f}: {why}")
     print(f"backgrounds: {len(backgrounds)} usable, {len(skipped)} skipped ({source})")
     config = DatasetConfig(
-        objects=args.objects, n=args.n, seed=args.seed, source=source, mode=args.mode, placement=_region(args.region)
+        objects=args.objects,
+        n=args.n,
+        seed=args.seed,
+        source=source,
+        mode=args.mode,
+        placement=_region(args.region),
+        decoys=args.decoys or "",
     )
     summary = generate(args.out, backgrounds, config, skipped, workers=args.workers)
     print(f"dataset: {args.out}: {summary['images_per_split']} images, labels {summary['labels']}")
@@ -593,6 +600,11 @@ def build_parser() -> argparse.ArgumentParser:
         default="marker",
         help="placement region in the marker frame: marker (+-16 cm, default), cell (the cell's workspace), "
         "or x0,x1,y0,y1 (m)",
+    )
+    g.add_argument(
+        "--decoys",
+        default="",
+        help="catalogue objects placed and rendered but never labelled, comma-separated (e.g. m6x30_hex,m8x50_socket)",
     )
     g.add_argument("--backgrounds", help="folder of real photos of the table with the marker")
     g.add_argument("--calibration", help="calibration of those photos (OpenCV YAML or JSON: K, distortion)")

@@ -22,24 +22,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, parser, run_scenes, write_json  # noqa: E402
+from bench.common import machine, parser, run_scenes, train_arm, write_json  # noqa: E402
 from bench.posenet import Work, cell_summary  # noqa: E402
-
-
-def _train(data: Path, run: Path, minutes: float, samples: int) -> dict:
-    from perception.posenet.train import TrainConfig, train
-
-    settings = {"data": str(data), "minutes": minutes, "samples": samples}
-    done = run / "arm.json"
-    if (run / "model.pt").exists() and done.exists() and json.loads(done.read_text()) == settings:
-        return settings
-    cfg = TrainConfig(
-        data=str(data), preset="lite", patience=2, steps_per_epoch=samples // 8, time_budget_s=minutes * 60
-    )
-    result = train(cfg, run)
-    write_json(done, settings)
-    print(f"{run.name}: {result['epochs_done']} epochs in {result['elapsed_s'] / 60:.1f} min")
-    return settings
 
 
 def main() -> None:
@@ -57,7 +41,7 @@ def main() -> None:
     result: dict = {"benchmark": "ar_vs_renders", "machine": machine(), "arms": {}}
     for arm, data in arms.items():
         run = args.runs / arm
-        settings = _train(data, run, args.minutes, args.samples)
+        settings = train_arm(data, run, args.minutes, args.samples)
         checkpoint = str(run / "model.pt")
         history = json.loads((run / "history.json").read_text())
         recs = run_scenes(

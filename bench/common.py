@@ -83,3 +83,22 @@ def machine() -> dict[str, Any]:
         "cpus": os.cpu_count(),
         "date": time.strftime("%Y-%m-%d"),
     }
+
+
+def train_arm(data: Path, run: Path, minutes: float, samples: int) -> dict:
+    """Train one arm of a same-compute comparison: the `lite` preset from the pretrained start, patience
+    2, `samples` per epoch, `minutes` of wall clock. An arm already trained with the same settings
+    (`run/arm.json`) is kept."""
+    from perception.posenet.train import TrainConfig, train
+
+    settings = {"data": str(data), "minutes": minutes, "samples": samples}
+    done = run / "arm.json"
+    if (run / "model.pt").exists() and done.exists() and json.loads(done.read_text()) == settings:
+        return settings
+    cfg = TrainConfig(
+        data=str(data), preset="lite", patience=2, steps_per_epoch=samples // 8, time_budget_s=minutes * 60
+    )
+    result = train(cfg, run)
+    write_json(done, settings)
+    print(f"{run.name}: {result['epochs_done']} epochs in {result['elapsed_s'] / 60:.1f} min")
+    return settings

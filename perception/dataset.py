@@ -70,6 +70,18 @@ class DatasetConfig:
     noise_sigma: float = 2.0  # grey levels of sensor noise on the composite
     source: str = ""  # how the backgrounds were obtained, for the record
     mode: str = "ar"  # "ar": placed on the photographed table; "dr": free in 6D over random shapes
+    decoys: str = ""  # more catalogue objects to place and render, never labelled (comma-separated)
+
+
+def decoy_names(text: str) -> tuple[str, ...]:
+    """The `--decoys` objects: catalogue names, comma- or plus-separated; an unknown one is an error."""
+    from domains import catalogues
+
+    names = tuple(t.strip() for t in re.split(r"[+,]", text or "") if t.strip())
+    bad = [n for n in names if not catalogues.is_known(n) or n == bop.UNKNOWN]
+    if bad:
+        raise ValueError(f"--decoys: unknown object {bad[0]!r}; objects: {', '.join(catalogues.SPECS)}")
+    return names
 
 
 def split_of_backgrounds(n_backgrounds: int, fractions, seed: int) -> list[str]:
@@ -118,6 +130,7 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     """Place, render and composite image `i`; returns its record (poses in the camera frame)."""
     rng = np.random.default_rng([config.seed, i])
     names, decoys, _ = object_set(config.objects)
+    decoys = decoys + tuple(d for d in decoy_names(config.decoys) if d not in decoys and d not in names)
     log = PlacementLog()
     if config.mode == "ar":
         placed = place_objects(names, rng, config.placement, log, decoys)

@@ -289,3 +289,32 @@ def test_a_look_alike_is_unknown_when_most_of_its_face_is_hidden_or_tiny():
     assert face_readable(far, spec.face_centre, spec.head.radius, k, everything) == (False, "small")
     away = P.make((0.0, 0.0, 0.35), P.rot_x(np.pi / 2 + 0.02))
     assert face_readable(away, spec.face_centre, spec.head.radius, k, everything) == (False, "angle")
+
+
+def test_decoys_are_drawn_but_never_labelled(tmp_path, backgrounds, dataset):
+    """The same seed with decoys added: the labelled parts keep their poses (decoys are placed after
+    them), the decoys add pixels to the images, and no label names them."""
+    plain, _ = dataset
+    summary = generate(tmp_path, backgrounds, DatasetConfig(n=4, seed=4, decoys="m6x30_hex,m8x50_socket"))
+    assert summary["config"]["decoys"] == "m6x30_hex,m8x50_socket"
+    assert set(summary["labels"]) <= set(bop.OBJ_IDS) - {"m6x30_hex", "m8x50_socket"}
+    changed = 0
+    for split in ("train", "val", "test"):
+        for scene in (tmp_path / split).glob("*"):
+            _, gts, _ = bop.read_scene(scene)
+            _, plain_gts, _ = bop.read_scene(plain / split / scene.name)
+            for im, gt in gts.items():
+                poses = sorted(np.round(g["cam_t_m2c"], 3).tolist() for g in gt)
+                assert poses == sorted(np.round(g["cam_t_m2c"], 3).tolist() for g in plain_gts[im])
+                a = cv2.imread(str(scene / "rgb" / f"{int(im):06d}.jpg")).astype(int)
+                b = cv2.imread(str(plain / split / scene.name / "rgb" / f"{int(im):06d}.jpg")).astype(int)
+                changed += int((np.abs(a - b).max(-1) > 60).sum() > 200)  # a decoy's worth of new pixels
+    assert changed >= 3
+
+
+def test_an_unknown_decoy_is_refused_in_one_line(tmp_path, capsys):
+    code = main(
+        ["dataset", "generate", "--capture", "3", "--n", "2", "--decoys", "m6x30_hex,spoon", "--out", str(tmp_path)]
+    )
+    err = capsys.readouterr().err
+    assert code != 0 and "--decoys: unknown object 'spoon'" in err and "m6x30_hex" in err and len(err.splitlines()) == 1

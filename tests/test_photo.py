@@ -20,13 +20,9 @@ PHOTO = Intrinsics(960, 540, 700.0, 702.0, 470.0, 276.0, (-0.12, 0.03, 0.001, -0
 
 
 def distorted_photo(cell) -> np.ndarray:
-    """What a camera with PHOTO's lens sees: a pinhole render warped through the distortion model."""
-    pinhole = Intrinsics(PHOTO.width, PHOTO.height, PHOTO.fx, PHOTO.fy, PHOTO.cx, PHOTO.cy)
-    render = cell.render(intrinsics=pinhole).rgb
-    u, v = np.meshgrid(np.arange(PHOTO.width, dtype=np.float32), np.arange(PHOTO.height, dtype=np.float32))
-    pts = np.stack([u.ravel(), v.ravel()], -1)[:, None, :]
-    ideal = cv2.undistortPoints(pts, PHOTO.K, np.asarray(PHOTO.distortion), P=pinhole.K).reshape(PHOTO.height, -1, 2)
-    return cv2.remap(render, ideal[..., 0], ideal[..., 1], cv2.INTER_LINEAR)
+    """What a camera with PHOTO's lens sees: the cell renders through the lens of the intrinsics it is
+    given (perception/lens.py)."""
+    return cell.render(intrinsics=PHOTO).rgb
 
 
 @pytest.fixture(scope="module")

@@ -148,8 +148,14 @@ def evaluate_images(
                 str(out / "overlays" / f"{tag}_{f.scene:06d}_{f.im:06d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
             )
     per_class = _scores(rows, names, classes.diameters, classes.symmetric)
+    acting = predictor.preset.score_threshold
+    # a prediction the robot would act on (score above the preset's threshold) that matches no labelled
+    # part: on images with unlabelled objects, a look-alike mistaken for one of ours
+    false_positives = sum(1 for r in rows if r["gt_cls"] == -1 and r["score"] >= acting)
     metrics = {
         "images": n_images,
+        "false_positives_per_image": false_positives / max(1, n_images),
+        "false_positives_at_score": acting,
         "preset": predictor.preset.name,
         "raw": _summary(per_class, "raw"),
         "prior": _summary(per_class, "prior"),

@@ -1,16 +1,15 @@
 """AR composites vs labelled full cell renders as training data, at the same compute (the thesis's first
 open question), judged on held-out cell scenes seen through a real sensor.
 
-Usage: python bench/ar_vs_renders.py --ar DIR --renders DIR [--minutes 14] [--samples 3200]
+Usage: python bench/ar_vs_renders.py --ar DIR --renders DIR [--samples 3200] [--epochs 1]
        [--runs runs/ar_vs_renders] [--scenes 30] [--workers 1] [--resume]
-Each arm trains the `lite` preset from the same pretrained start with the same optimiser, patience and
-wall-clock budget on this machine, and an epoch of the same number of samples (`--samples`), so the
-checkpoint each keeps has seen as many images; run it with nothing else on the CPU. Both are then scored
-by `bench/posenet.py`'s held-out cell scenes (seeds 5000 + i, noise, blur and a distorting lens) and on
-each dataset's held-out images (AR: the test split, backgrounds unseen; renders: the validation scenes;
-`--val-images` of each), so each gap reads both ways. A finished arm
-(`RUN/model.pt` and `RUN/arm.json` with the same settings) is not trained again. About 2 x minutes + 6
-min for the defaults.
+Each arm trains the `lite` preset from the same pretrained start with the same optimiser and patience
+for the same number of samples (`bench/common.py:train_arm`), so each checkpoint has seen as many
+images. Both are then scored by `bench/posenet.py`'s held-out cell scenes (seeds 5000 + i, noise, blur
+and a distorting lens) and on each dataset's held-out images (AR: the test split, backgrounds unseen;
+renders: the validation scenes; `--val-images` of each), so each gap reads both ways. A finished arm
+(`RUN/model.pt` and `RUN/arm.json` with the same settings) is not trained again. About 2 x 10 + 6
+minutes for the defaults on two cores.
 """
 
 from __future__ import annotations
@@ -30,8 +29,8 @@ def main() -> None:
     p = parser(__doc__.splitlines()[0], scenes=30)
     p.add_argument("--ar", type=Path, required=True, help="AR dataset (teachcell dataset generate)")
     p.add_argument("--renders", type=Path, required=True, help="render dataset (teachcell dataset renders)")
-    p.add_argument("--minutes", type=float, default=14.0, help="training budget per arm (default 14)")
     p.add_argument("--samples", type=int, default=3200, help="training samples per epoch (default 3200)")
+    p.add_argument("--epochs", type=int, default=1, help="epochs per arm (default 1)")
     p.add_argument("--runs", type=Path, default=Path("runs/ar_vs_renders"))
     p.add_argument("--val-images", type=int, default=200)
     args = p.parse_args()
@@ -41,14 +40,14 @@ def main() -> None:
     result: dict = {"benchmark": "ar_vs_renders", "machine": machine(), "arms": {}}
     for arm, data in arms.items():
         run = args.runs / arm
-        settings = train_arm(data, run, args.minutes, args.samples)
+        settings = train_arm(data, run, args.samples, args.epochs)
         checkpoint = str(run / "model.pt")
         history = json.loads((run / "history.json").read_text())
         recs = run_scenes(
             f"ar_vs_renders_{arm}", Work(checkpoint, True), range(args.scenes), args.workers, args.resume, args.out
         )
         entry = {
-            "training": settings | {"epochs_kept": len(history), "val_loss": history[-1]["val_loss"]},
+            "training": settings | {"val_loss": min(h["val_loss"] for h in history)},
             "cell_scenes": cell_summary(recs, checkpoint, args.scenes, True),
         }
         with tempfile.TemporaryDirectory() as tmp:

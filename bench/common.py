@@ -85,20 +85,60 @@ def machine() -> dict[str, Any]:
     }
 
 
-def train_arm(data: Path, run: Path, minutes: float, samples: int) -> dict:
-    """Train one arm of a same-compute comparison: the `lite` preset from the pretrained start, patience
-    2, `samples` per epoch, `minutes` of wall clock. An arm already trained with the same settings
-    (`run/arm.json`) is kept."""
+def train_arm(data: Path, run: Path, samples: int, epochs: int = 1) -> dict:
+    """Train one arm of a same-compute comparison: the `lite` preset from the pretrained start, Adam 1e-4,
+    patience 2, `epochs` epochs of `samples` samples each. Compute is counted in samples, not wall time,
+    so an arm trained beside another job has seen exactly as much as one trained alone. An arm already
+    trained with the same settings (`run/arm.json`) is kept; a killed one resumes."""
     from perception.posenet.train import TrainConfig, train
 
-    settings = {"data": str(data), "minutes": minutes, "samples": samples}
+    settings = {"data": str(data), "samples": samples, "epochs": epochs}
     done = run / "arm.json"
-    if (run / "model.pt").exists() and done.exists() and json.loads(done.read_text()) == settings:
-        return settings
-    cfg = TrainConfig(
-        data=str(data), preset="lite", patience=2, steps_per_epoch=samples // 8, time_budget_s=minutes * 60
-    )
+    if (run / "model.pt").exists() and done.exists():
+        kept = json.loads(done.read_text())
+        if {k: kept.get(k) for k in settings} == settings:
+            return kept
+    cfg = TrainConfig(data=str(data), preset="lite", patience=2, epochs=epochs, steps_per_epoch=samples // 8)
     result = train(cfg, run)
+    settings["train_minutes"] = round(result["elapsed_s"] / 60, 1)
     write_json(done, settings)
     print(f"{run.name}: {result['epochs_done']} epochs in {result['elapsed_s'] / 60:.1f} min")
     return settings
+
+
+def ar_dataset(
+    out: Path,
+    n: int,
+    seed: int,
+    capture: int,
+    distance: str = "cell",
+    region: str = "cell",
+    decoys: str = "",
+    workers: int = 1,
+    split=(0.8, 0.1, 0.1),
+) -> dict:
+    """An AR dataset of the buttons from `capture` photos taken in the cell (`teachcell dataset generate
+    --capture N --distance D`), parts placed in `region` (`cell`: the cell's workspace; `marker`: the
+    thesis's +-16 cm around the marker). Made, finished after a kill, or kept when already complete."""
+    from app.cell import Cell
+    from app.scene import SceneSpec, cell_region
+    from perception.backgrounds import capture as take
+    from perception.dataset import DatasetConfig, generate
+    from perception.placement import PlacementConfig
+
+    done = out / "dataset.json"
+    summary = json.loads(done.read_text()) if done.exists() else {}
+    if summary.get("images") == n and summary["config"].get("decoys", "") == decoys:
+        return summary  # made before: the records would give the same dataset
+    with Cell(SceneSpec(seed=seed, placements=())) as cell:
+        backgrounds, skipped = take(cell, capture, distance, seed=seed)
+    placement = PlacementConfig(*cell_region()) if region == "cell" else PlacementConfig()
+    config = DatasetConfig(
+        n=n,
+        seed=seed,
+        source=f"captured in the cell: {capture} photos, {distance}",
+        placement=placement,
+        decoys=decoys,
+        split=tuple(split),
+    )
+    return generate(out, backgrounds, config, skipped, workers=workers)

@@ -2,15 +2,15 @@
 thesis's second open question), at the same compute.
 
 Usage: python bench/decoys.py --plain DIR --plain-run DIR [--decoy-data DIR] [--runs runs/decoys]
-       [--minutes 14] [--samples 3200] [--images 300] [--scenes 300] [--workers 2] [--resume]
+       [--images 200] [--scenes 300] [--workers 2] [--resume]
 `--plain` is an AR dataset without decoys and `--plain-run` a net trained on it by `bench/common.py:
 train_arm` (e.g. `bench/ar_vs_renders.py`'s AR arm). The decoy arm's dataset is the same generator, same
 backgrounds, seed and region, with TRAIN_DECOYS placed and rendered but never labelled; it is made
-(resumably) unless given, and its net trained with the same settings. Both nets are scored on a fresh AR
-test set (`--images`, its own captured backgrounds and seed) holding UNTRAINED objects, none of them
-among the decoys, and on the plain dataset's test split: AP, ADD-S and false positives per image at the
-score the robot acts on. `--scenes`, `--workers` and `--resume` go to the dataset generators (images
-and worker processes; a re-run goes on). About 2 x minutes + 10 min on two cores.
+(resumably) unless given, and its net trained with the plain run's settings (same samples). Both nets
+are scored on a fresh AR test set (`--images`, its own captured backgrounds and seed) holding UNTRAINED
+objects, none of them among the decoys, and on the plain dataset's test split: AP, ADD-S and false
+positives per image at the score the robot acts on. `--scenes`, `--workers` and `--resume` go to the
+dataset generators (images and worker processes; a re-run goes on). About 25 minutes on two cores.
 """
 
 from __future__ import annotations
@@ -22,36 +22,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import machine, parser, train_arm, write_json  # noqa: E402
+from bench.common import ar_dataset, machine, parser, train_arm, write_json  # noqa: E402
 
 TRAIN_DECOYS = "m6x30_hex,m8x50_socket"  # screws: a hex head and a long socket head
 UNTRAINED = "m8x16_round,m8x25_socket,m4x40_countersunk"  # a button-like round head among them
-
-
-def _dataset(out: Path, n: int, seed: int, capture: int, decoys: str, workers: int, split=(0.8, 0.1, 0.1)) -> dict:
-    """An AR dataset of the cell (`--capture N --distance cell --region cell`), made or finished."""
-    from app.cell import Cell
-    from app.scene import SceneSpec, cell_region
-    from perception.backgrounds import capture as take
-    from perception.dataset import DatasetConfig, generate
-    from perception.placement import PlacementConfig
-
-    done = out / "dataset.json"
-    summary = json.loads(done.read_text()) if done.exists() else {}
-    if summary.get("images") == n and summary["config"].get("decoys", "") == decoys:
-        return summary  # made before: the records would give the same dataset
-    with Cell(SceneSpec(seed=seed, placements=())) as cell:
-        backgrounds, skipped = take(cell, capture, "cell", seed=seed)
-    x, y = cell_region()
-    config = DatasetConfig(
-        n=n,
-        seed=seed,
-        source=f"captured in the cell: {capture} photos, cell",
-        placement=PlacementConfig(x=x, y=y),
-        decoys=decoys,
-        split=split,
-    )
-    return generate(out, backgrounds, config, skipped, workers=workers)
 
 
 def main() -> None:
@@ -60,8 +34,6 @@ def main() -> None:
     p.add_argument("--plain-run", type=Path, required=True, help="net trained on it (a train_arm run folder)")
     p.add_argument("--decoy-data", type=Path, help="the decoy arm's dataset (default: RUNS/decoy_data)")
     p.add_argument("--runs", type=Path, default=Path("runs/decoys"))
-    p.add_argument("--minutes", type=float, default=14.0)
-    p.add_argument("--samples", type=int, default=3200)
     p.add_argument("--images", type=int, default=200, help="images of each test set scored (default 200)")
     args = p.parse_args()
     from perception.posenet.evaluate import _clean, evaluate
@@ -70,13 +42,13 @@ def main() -> None:
     cfg = plain["config"]
     capture = int(plain["backgrounds"])
     decoy_data = args.decoy_data or args.runs / "decoy_data"
-    _dataset(decoy_data, plain["images"], cfg["seed"], capture, TRAIN_DECOYS, args.workers)
+    ar_dataset(decoy_data, plain["images"], cfg["seed"], capture, decoys=TRAIN_DECOYS, workers=args.workers)
     untrained = args.runs / "untrained_test"
     # its own ten backgrounds, nine of them in the test split (one must be val)
-    _dataset(untrained, args.scenes, cfg["seed"] + 1000, 10, UNTRAINED, args.workers, split=(0.0, 0.0, 1.0))
+    ar_dataset(untrained, args.scenes, cfg["seed"] + 1000, 10, decoys=UNTRAINED, workers=args.workers, split=(0, 0, 1))
     arms = {"no decoys": args.plain_run, "decoys": args.runs / "decoys"}
     settings = json.loads((args.plain_run / "arm.json").read_text())
-    train_arm(decoy_data, arms["decoys"], settings["minutes"], settings["samples"])
+    train_arm(decoy_data, arms["decoys"], settings["samples"], settings["epochs"])
     result: dict = {"benchmark": "decoys", "machine": machine(), "train_decoys": TRAIN_DECOYS, "untrained": UNTRAINED}
     result["arms"] = {}
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,0 +1,66 @@
+"""ButtonPose near vs far: backgrounds captured at about 28 cm and 49 cm from the marker (the thesis's two
+setups), one net each at the same compute, each scored on both test splits.
+
+Usage: python bench/near_far.py [--scenes 4000] [--capture 40] [--samples 3200] [--epochs 1]
+       [--images 200] [--runs runs/near_far] [--workers 2] [--resume]
+Datasets: `teachcell dataset generate --objects buttons --capture 40 --distance near|far --n 4000`, parts
+within +-16 cm of the marker (the thesis's placement), split by background (`--scenes` images each,
+made or finished under RUNS/). Nets: `bench/common.py:train_arm` (lite, pretrained start, `--epochs` of
+`--samples`). Scored: AP, AD-S and ADD-S (raw, prior, edges) on `--images` of each test split, whose
+backgrounds neither net saw. About 35 minutes for the defaults on two cores.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.common import ar_dataset, machine, parser, train_arm, write_json  # noqa: E402
+
+SEEDS = {"near": 21, "far": 22}
+
+
+def main() -> None:
+    p = parser(__doc__.splitlines()[0], scenes=4000, workers=2)
+    p.add_argument("--capture", type=int, default=40, help="background photos per distance (default 40)")
+    p.add_argument("--samples", type=int, default=3200)
+    p.add_argument("--epochs", type=int, default=1)
+    p.add_argument("--images", type=int, default=200, help="test images scored per split (default 200)")
+    p.add_argument("--runs", type=Path, default=Path("runs/near_far"))
+    args = p.parse_args()
+    from perception.posenet.evaluate import VARIANTS, _clean, evaluate
+
+    data = {}
+    for d, seed in SEEDS.items():
+        data[d] = args.runs / f"data_{d}"
+        summary = ar_dataset(
+            data[d], args.scenes, seed, args.capture, distance=d, region="marker", workers=args.workers
+        )
+        print(f"{d}: {summary['images_per_split']} images, marker error {summary['marker_pose_error_vs_truth']}")
+    result: dict = {"benchmark": "near_far", "machine": machine(), "arms": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for d in SEEDS:
+            run = args.runs / f"net_{d}"
+            entry = {"training": train_arm(data[d], run, args.samples, args.epochs)}
+            for other in SEEDS:
+                m = evaluate(data[other], run / "model.pt", Path(tmp) / d / other, limit=args.images, overlays=0)
+                entry[f"{other}_test"] = {"images": m["images"], **{k: m[k]["average"] for k in VARIANTS}}
+                entry[f"{other}_test"]["per_class_edges"] = m["edges"]["per_class"]
+            result["arms"][d] = entry
+    result["config"] = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}
+    write_json(args.out / "near_far.json", _clean(result))
+    for d, entry in result["arms"].items():
+        for other in SEEDS:
+            e = entry[f"{other}_test"]
+            print(
+                f"net {d:4s} on {other:4s}: AP {e['raw']['ap']:.3f}  AD-S raw/edges {e['raw']['ads_mm']:.2f} / "
+                f"{e['edges']['ads_mm']:.2f} mm  ADD-S edges {100 * e['edges']['adds_correct']:.1f} %"
+            )
+    print(f"wrote {args.out / 'near_far.json'}")
+
+
+if __name__ == "__main__":
+    main()

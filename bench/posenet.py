@@ -2,18 +2,21 @@
 and on an AR test split, raw network poses beside support-prior poses.
 
 Usage: python bench/posenet.py [--scenes 40] [--workers 1] [--resume] [--checkpoint PATH] [--data DIR]
-       [--ar-images 400] [--fps-frames 30]
+       [--ar-images 400] [--fps-frames 30] [--ideal-camera] [--tag NAME] [--only-fps]
 `--scenes` full cell renders (physics-settled random scenes with seeds 5000 + i, never used for training,
 seen through `app.scene.with_sensor`'s camera: sensor noise, blur and a distorting lens, which the plugin
 undistorts from the calibration; `--ideal-camera` for none of it), scored against simulator truth; each
-also gives the scene manager's predicates against the truth state. `--data` adds the test split of an AR dataset. FPS is
-the plugin end to end (marker, crop, network, decode, prior, scene manager) on this CPU; `phi0` is
-timed with untrained weights (speed only: no phi0 checkpoint is trained on two cores). About 4 min for
-the defaults beside nothing else.
+also gives the scene manager's predicates against the truth state. `--data` adds the test split of an
+AR dataset. FPS is the plugin end to end (undistortion, marker, crop, network, decode, prior, edge
+alignment, scene manager) on this CPU; `phi0` is timed with untrained weights (speed only: no phi0
+checkpoint is trained on two cores). Speed wants the CPU to itself: `--fps-frames 0` skips it while
+other jobs run, `--only-fps` measures it later into the same results file. About 8 min for
+`--scenes 30 --ar-images 400` beside nothing else.
 """
 
 from __future__ import annotations
 
+import json
 import sys
 import tempfile
 import time
@@ -98,15 +101,16 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
     }
 
 
-def fps(checkpoint: str, frames: int) -> dict:
-    """End-to-end plugin rate on one cell scene (image in memory -> predicates)."""
+def fps(checkpoint: str, frames: int, sensor: bool = True) -> dict:
+    """End-to-end plugin rate on one cell scene (image in memory -> undistortion -> predicates)."""
     from app.cell import Cell
     from app.executor import observe
-    from app.scene import random_scene
+    from app.scene import random_scene, with_sensor
     from perception.scene import SceneManager
 
     plugin = _plugin(checkpoint)
-    with Cell(random_scene(SEED_BASE)) as cell:
+    spec = random_scene(SEED_BASE)
+    with Cell(with_sensor(spec) if sensor else spec) as cell:
         obs = observe(cell)
     manager = SceneManager(obs.inventory)
     for _ in range(3):
@@ -181,6 +185,7 @@ def main() -> None:
     p.add_argument("--fps-frames", type=int, default=30, help="0: no speed measurement")
     p.add_argument("--ideal-camera", action="store_true", help="cell scenes without noise, blur and lens")
     p.add_argument("--tag", default="", help="results as posenet_TAG.json (to compare checkpoints)")
+    p.add_argument("--only-fps", action="store_true", help="measure speed only, into the existing results file")
     args = p.parse_args()
     name = f"posenet_{args.tag}" if args.tag else "posenet"
     from perception.posenet.evaluate import VARIANTS, _clean, evaluate
@@ -193,18 +198,23 @@ def main() -> None:
     result: dict = {"benchmark": "posenet", "checkpoint": checkpoint, "machine": machine()}
     report = Path(checkpoint).with_suffix(".report.json")
     if report.exists():
-        import json
-
         result["training"] = json.loads(report.read_text()).get("training")
     with tempfile.TemporaryDirectory() as tmp:
         if args.fps_frames:
+            sensor = not args.ideal_camera
             result["fps"] = {
-                "lite": fps(checkpoint, args.fps_frames),
+                "lite": fps(checkpoint, args.fps_frames, sensor),
                 "phi0 (untrained, speed only)": fps(
-                    untrained_checkpoint("phi0", checkpoint, Path(tmp)), args.fps_frames
+                    untrained_checkpoint("phi0", checkpoint, Path(tmp)), args.fps_frames, sensor
                 ),
             }
             print("fps:", {k: round(v["fps"], 1) for k, v in result["fps"].items()})
+        if args.only_fps:  # speed alone on the CPU, into the results of an earlier accuracy run
+            earlier = json.loads((args.out / f"{name}.json").read_text())
+            earlier["fps"] = result["fps"] | {"measured": machine()["date"] + ", alone, --only-fps"}
+            earlier["config"]["fps_frames"] = args.fps_frames
+            write_json(args.out / f"{name}.json", _clean(earlier))
+            return
         work = Work(checkpoint, not args.ideal_camera)
         recs = run_scenes(name, work, range(args.scenes), args.workers, args.resume, args.out)
         result["cell_scenes"] = cell_summary(recs, checkpoint, args.scenes, not args.ideal_camera)

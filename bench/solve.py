@@ -238,11 +238,10 @@ def main() -> None:
     name = "solve" if args.perception == "oracle" else "solve_posenet"
     if args.perception == "posenet":
         args.noise = [0.0]
-    jobs = []
+    index = {}
     for noise in args.noise:
         n = args.scenes if noise == 0 else min(args.scenes, args.noise_scenes)
-        jobs += [(seed, fam, noise) for fam in args.families for seed in range(n)]
-    index = dict(enumerate(jobs))
+        index |= {job_key(seed, fam, noise): (seed, fam, noise) for fam in args.families for seed in range(n)}
     # round-robin over (noise, family) cells, so a run stopped early has every cell at a similar N
     order = sorted(index, key=lambda i: (index[i][0], index[i][2], index[i][1]))
     if args.summarise_only:
@@ -289,13 +288,19 @@ def main() -> None:
         )
 
 
+def job_key(seed: int, family: str, noise: float) -> str:
+    """An episode's key in the partial records: the same for any --scenes, so a run resumed with more
+    scenes keeps what it has."""
+    return f"{family}/{seed}/{noise:g}"
+
+
 class _Job:
-    """Picklable job: index -> (seed, family, noise); the record keeps the index as its `seed` key."""
+    """Picklable job: key -> (seed, family, noise); the record keeps the key as its `seed` field."""
 
     def __init__(self, index: dict, perception: str = "oracle", checkpoint: str | None = None):
         self.index, self.perception, self.checkpoint = index, perception, checkpoint
 
-    def __call__(self, i: int) -> dict:
+    def __call__(self, i: str) -> dict:
         rec = episode(self.index[i], self.perception, self.checkpoint)
         rec["scene_seed"] = rec["seed"]
         rec["seed"] = i

@@ -313,6 +313,17 @@ class _Worker:
         return i
 
 
+_ADOPTED: list = []
+
+
+def _adopt(work) -> None:
+    _ADOPTED[:] = [work]
+
+
+def _run_adopted(i: int) -> int:
+    return _ADOPTED[0](i)
+
+
 def generate(
     out: str | Path,
     backgrounds: list[Background],
@@ -334,8 +345,10 @@ def generate(
         if workers > 1 and todo:
             from multiprocessing import get_context
 
-            with get_context("fork").Pool(workers) as pool:
-                for _ in pool.imap_unordered(work, todo, chunksize=2):
+            # the worker (with every background photo) reaches the processes through fork, once: handed
+            # to imap it would be pickled into every task, 110 MB a task for 40 photos at 1280 x 720
+            with get_context("fork").Pool(workers, initializer=_adopt, initargs=(work,)) as pool:
+                for _ in pool.imap_unordered(_run_adopted, todo, chunksize=2):
                     bar.update()
         else:
             for i in todo:

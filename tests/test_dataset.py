@@ -318,3 +318,18 @@ def test_an_unknown_decoy_is_refused_in_one_line(tmp_path, capsys):
     )
     err = capsys.readouterr().err
     assert code != 0 and "--decoys: unknown object 'spoon'" in err and "m6x30_hex" in err and len(err.splitlines()) == 1
+
+
+def test_two_worker_processes_write_the_same_dataset_as_one(tmp_path, backgrounds, dataset):
+    """Each image has its own seed, so the pool (the worker reaches it once, through fork) changes
+    nothing but the speed."""
+    plain, _ = dataset
+    generate(tmp_path, backgrounds, DatasetConfig(n=10, seed=4), workers=2)
+    for split in ("train", "val", "test"):
+        for scene in (plain / split).glob("*"):
+            assert (scene / "scene_gt.json").read_text() == (
+                tmp_path / split / scene.name / "scene_gt.json"
+            ).read_text()
+            for jpg in (scene / "rgb").glob("*.jpg"):
+                other = tmp_path / split / scene.name / "rgb" / jpg.name
+                assert np.array_equal(cv2.imread(str(jpg)), cv2.imread(str(other)))

@@ -19,7 +19,7 @@ from app.scene import SceneSpec
 from domains import pose as P
 from domains import user_objects
 from domains.buttons.catalogue import BOARDS, BUTTONS, slot_board
-from domains.meshes import board_files, board_visual_files, button_files, marker_files
+from domains.meshes import board_files, board_visual_files, button_files, marker_files, surface_files
 from perception import lens
 from perception.camera import gl_view, look_at
 from perception.camera_backend import CameraFrame
@@ -76,11 +76,19 @@ class Cell:
         sx, sy, sz = self.scene.table_size
         cx, cy = self.scene.table_centre
         table_col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, sz / 2], physicsClientId=c)
+        look = self.scene.look
         table_vis = pb.createVisualShape(
-            pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, sz / 2], rgbaColor=[0.62, 0.5, 0.38, 1], physicsClientId=c
+            pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, sz / 2], rgbaColor=[*look.table_rgb, 1], physicsClientId=c
         )
         self.table = pb.createMultiBody(0, table_col, table_vis, [cx, cy, -sz / 2], physicsClientId=c)
         pb.changeDynamics(self.table, -1, lateralFriction=0.6, physicsClientId=c)
+        if look.grain > 0:  # a printed top, drawn just under the markers (they are 0.3 mm proud)
+            obj, png = surface_files(look.table_rgb, look.grain, look.texture_seed, (sx, sy))
+            vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+            top = pb.createMultiBody(0, -1, vis, [cx, cy, 0.0001], physicsClientId=c)
+            pb.changeVisualShape(
+                top, -1, textureUniqueId=pb.loadTexture(str(png), physicsClientId=c), physicsClientId=c
+            )
         self.marker = self._add_marker(self.scene.marker)
         self.extra_markers = [self._add_marker(m) for m in self.scene.extra_markers]
         self.robot = pb.loadURDF(
@@ -267,7 +275,7 @@ class Cell:
             viewMatrix=gl_view(pose),
             projectionMatrix=drawn.gl_projection(),
             renderer=pb.ER_TINY_RENDERER,
-            lightDirection=[0.4, -0.3, 1.0],
+            lightDirection=list(self.scene.look.light_direction),
             shadow=0,
             flags=flags,
             physicsClientId=self.client,

@@ -261,9 +261,17 @@ def cmd_dataset(args) -> int:
         )
         source = f"photos {args.backgrounds} with {args.calibration}"
     elif args.capture:
-        with Cell(SceneSpec(seed=args.seed, placements=())) as cell:
-            backgrounds, skipped = capture(cell, args.capture, args.distance, seed=args.seed)
+        from app.environments import capture_in, parse_environments
+
+        environments = parse_environments(args.environments)
+        if environments == [0]:
+            with Cell(SceneSpec(seed=args.seed, placements=())) as cell:
+                backgrounds, skipped = capture(cell, args.capture, args.distance, seed=args.seed)
+        else:
+            backgrounds, skipped = capture_in(environments, args.capture, args.distance, args.seed)
         source = f"captured in the cell: {args.capture} photos, {args.distance}"
+        if environments != [0]:
+            source += f", environments {args.environments}"
     else:
         raise CalibrationError("give --capture N (photos taken in the cell) or --backgrounds DIR --calibration FILE")
     for f, why in skipped:
@@ -594,6 +602,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--distance",
         default="near",
         help="capture distance: near (~28 cm), far (~49 cm), mixed, or cell (around the cell's own camera)",
+    )
+    g.add_argument(
+        "--environments",
+        default="0",
+        help="rooms the captured photos are taken in: 0 (the cell, default), 0-3, 10,11 ... (app/environments.py)",
     )
     g.add_argument(
         "--region",

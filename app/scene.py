@@ -75,6 +75,18 @@ class CameraSpec:
 
 
 @dataclass(frozen=True)
+class LookSpec:
+    """How the cell looks, not how it behaves: the table's surface and the light. The default is the cell
+    as built; `app.environments.environment(k)` gives other rooms, for datasets whose backgrounds come
+    from several."""
+
+    table_rgb: tuple[float, float, float] = (0.62, 0.5, 0.38)
+    grain: float = 0.0  # 0: a plain top; up to 1: a printed wood-grain and speckle texture that strong
+    texture_seed: int = 0
+    light_direction: tuple[float, float, float] = (0.4, -0.3, 1.0)
+
+
+@dataclass(frozen=True)
 class SceneSpec:
     seed: int | None
     placements: tuple[Placement, ...]
@@ -83,6 +95,7 @@ class SceneSpec:
     table_size: tuple[float, float, float] = (1.2, 1.0, 0.05)
     table_centre: tuple[float, float] = (0.4, 0.0)
     extra_markers: tuple[MarkerSpec, ...] = ()  # more markers on the table, for a better table pose
+    look: LookSpec = field(default_factory=LookSpec)
 
     def placement(self, name: str) -> Placement:
         for p in self.placements:
@@ -110,6 +123,7 @@ class SceneSpec:
             "marker": asdict(self.marker),
             "extra_markers": [asdict(m) for m in self.extra_markers],
             "camera": cam,
+            **({"look": asdict(self.look)} if self.look != LookSpec() else {}),
             "objects": objects,
         }
 
@@ -227,7 +241,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
     version = data.get("version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
         raise SceneError(f"{source}.version: unsupported scene version {version!r}; this build reads {SCHEMA_VERSION}")
-    known_top = {"version", "seed", "table", "marker", "extra_markers", "camera", "objects"}
+    known_top = {"version", "seed", "table", "marker", "extra_markers", "camera", "look", "objects"}
     for key in data:
         if key not in known_top:
             raise SceneError(f"{source}: unknown key {key!r}; valid keys: {', '.join(sorted(known_top))}")
@@ -317,7 +331,14 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
                 "numbering would flip"
             )
         placements.append(Placement(name, xy, yaw, resting))
-    return SceneSpec(seed, tuple(placements), marker, camera, table_size, table_centre, tuple(extra))
+    lk = data.get("look", {})
+    look = LookSpec(
+        _vector(lk, "table_rgb", f"{source}.look", 3, LookSpec.table_rgb),
+        float(_require(lk, "grain", f"{source}.look", (int, float), 0.0)),
+        int(_require(lk, "texture_seed", f"{source}.look", int, 0)),
+        _vector(lk, "light_direction", f"{source}.look", 3, LookSpec.light_direction),
+    )
+    return SceneSpec(seed, tuple(placements), marker, camera, table_size, table_centre, tuple(extra), look)
 
 
 def read_yaml(path: str | Path, what: str, error: type[ValueError]) -> Any:

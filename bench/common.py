@@ -116,10 +116,12 @@ def ar_dataset(
     decoys: str = "",
     workers: int = 1,
     split=(0.8, 0.1, 0.1),
+    environments: tuple[int, ...] = (0,),
 ) -> dict:
     """An AR dataset of the buttons from `capture` photos taken in the cell (`teachcell dataset generate
-    --capture N --distance D`), parts placed in `region` (`cell`: the cell's workspace; `marker`: the
-    thesis's +-16 cm around the marker). Made, finished after a kill, or kept when already complete."""
+    --capture N --distance D --environments E`), parts placed in `region` (`cell`: the cell's workspace;
+    `marker`: the thesis's +-16 cm around the marker). Made, finished after a kill, or kept when already
+    complete."""
     from app.cell import Cell
     from app.scene import SceneSpec, cell_region
     from perception.backgrounds import capture as take
@@ -130,15 +132,82 @@ def ar_dataset(
     summary = json.loads(done.read_text()) if done.exists() else {}
     if summary.get("images") == n and summary["config"].get("decoys", "") == decoys:
         return summary  # made before: the records would give the same dataset
-    with Cell(SceneSpec(seed=seed, placements=())) as cell:
-        backgrounds, skipped = take(cell, capture, distance, seed=seed)
+    if tuple(environments) == (0,):
+        with Cell(SceneSpec(seed=seed, placements=())) as cell:
+            backgrounds, skipped = take(cell, capture, distance, seed=seed)
+    else:
+        from app.environments import capture_in
+
+        backgrounds, skipped = capture_in(list(environments), capture, distance, seed)
     placement = PlacementConfig(*cell_region()) if region == "cell" else PlacementConfig()
     config = DatasetConfig(
         n=n,
         seed=seed,
-        source=f"captured in the cell: {capture} photos, {distance}",
+        source=f"captured in the cell: {capture} photos, {distance}"
+        + (f", environments {','.join(map(str, environments))}" if tuple(environments) != (0,) else ""),
         placement=placement,
         decoys=decoys,
         split=tuple(split),
     )
     return generate(out, backgrounds, config, skipped, workers=workers)
+
+
+def arm_parser(description: str, base: str, base_help: str, variant: str, runs: str) -> argparse.ArgumentParser:
+    """The options of a benchmark that sets one variant arm against a trained base arm: `--BASE` (its
+    dataset), `--BASE-run` (its `train_arm` run), `--VARIANT-data` (made under `--runs` unless given),
+    `--images` per test set, and the common `--scenes`, `--workers`, `--resume`, `--out`."""
+    p = parser(description, scenes=300, workers=2)
+    p.add_argument(f"--{base}", type=Path, required=True, help=base_help)
+    p.add_argument(f"--{base}-run", type=Path, required=True, help="net trained on it (a train_arm run folder)")
+    p.add_argument(f"--{variant}-data", type=Path, help=f"the other arm's dataset (default: RUNS/{variant}_data)")
+    p.add_argument("--runs", type=Path, default=Path(runs))
+    p.add_argument("--images", type=int, default=200, help="images of each test set scored (default 200)")
+    return p
+
+
+def score_arms(arms: dict[str, Path], tests: dict[str, Path], images: int) -> dict:
+    """Each arm's `run/model.pt` on the test split of each test dataset (`images` of it): AP, AD-S and
+    ADD-S averages (raw, prior, edges) and false positives per image at the acting score."""
+    import tempfile
+
+    from perception.posenet.evaluate import VARIANTS, evaluate
+
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for arm, run in arms.items():
+            entry = {"run": str(run), "training": json.loads((run / "arm.json").read_text())}
+            for where, data in tests.items():
+                m = evaluate(data, run / "model.pt", Path(tmp) / arm / where, limit=images, overlays=0)
+                entry[where] = {
+                    "data": str(data),
+                    "images": m["images"],
+                    "false_positives_per_image": m["false_positives_per_image"],
+                    "at_score": m["false_positives_at_score"],
+                    **{k: m[k]["average"] for k in VARIANTS},
+                }
+            out[arm] = entry
+    return out
+
+
+def print_arms(arms: dict, tests) -> None:
+    def f(v, spec: str, scale: float = 1.0) -> str:
+        return "n/a" if v is None else format(v * scale, spec)  # nothing detected: no AD-S
+
+    for arm, entry in arms.items():
+        for where in tests:
+            e = entry[where]
+            print(
+                f"{arm:10s} {where:18s}: AP {f(e['raw']['ap'], '.3f')}  AD-S edges {f(e['edges']['ads_mm'], '.2f')} mm"
+                f"  ADD-S edges {f(e['edges']['adds_correct'], '.1f', 100)} %  FP/image "
+                f"{f(e['false_positives_per_image'], '.2f')}"
+            )
+
+
+def finish_arms(result: dict, args, name: str, tests) -> None:
+    """Record the run's options, write `OUT/NAME.json` atomically and print each arm's row."""
+    from perception.posenet.evaluate import _clean
+
+    result["config"] = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}
+    write_json(args.out / f"{name}.json", _clean(result))
+    print_arms(result["arms"], tests)
+    print(f"wrote {args.out / (name + '.json')}")

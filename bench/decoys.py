@@ -17,27 +17,19 @@ from __future__ import annotations
 
 import json
 import sys
-import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import ar_dataset, machine, parser, train_arm, write_json  # noqa: E402
+from bench.common import ar_dataset, arm_parser, finish_arms, machine, score_arms, train_arm  # noqa: E402
 
 TRAIN_DECOYS = "m6x30_hex,m8x50_socket"  # screws: a hex head and a long socket head
 UNTRAINED = "m8x16_round,m8x25_socket,m4x40_countersunk"  # a button-like round head among them
 
 
 def main() -> None:
-    p = parser(__doc__.splitlines()[0], scenes=300, workers=2)
-    p.add_argument("--plain", type=Path, required=True, help="AR dataset without decoys")
-    p.add_argument("--plain-run", type=Path, required=True, help="net trained on it (a train_arm run folder)")
-    p.add_argument("--decoy-data", type=Path, help="the decoy arm's dataset (default: RUNS/decoy_data)")
-    p.add_argument("--runs", type=Path, default=Path("runs/decoys"))
-    p.add_argument("--images", type=int, default=200, help="images of each test set scored (default 200)")
-    args = p.parse_args()
-    from perception.posenet.evaluate import _clean, evaluate
-
+    doc = __doc__.splitlines()[0]
+    args = arm_parser(doc, "plain", "AR dataset without decoys", "decoy", "runs/decoys").parse_args()
     plain = json.loads((args.plain / "dataset.json").read_text())
     cfg = plain["config"]
     capture = int(plain["backgrounds"])
@@ -50,34 +42,9 @@ def main() -> None:
     settings = json.loads((args.plain_run / "arm.json").read_text())
     train_arm(decoy_data, arms["decoys"], settings["samples"], settings["epochs"])
     result: dict = {"benchmark": "decoys", "machine": machine(), "train_decoys": TRAIN_DECOYS, "untrained": UNTRAINED}
-    result["arms"] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for arm, run in arms.items():
-            entry = {"run": str(run), "training": json.loads((run / "arm.json").read_text())}
-            for where, data in (("untrained_objects", untrained), ("plain_test", args.plain)):
-                split = "test"
-                m = evaluate(
-                    data, run / "model.pt", Path(tmp) / arm / where, split=split, limit=args.images, overlays=0
-                )
-                entry[where] = {
-                    "split": split,
-                    "images": m["images"],
-                    "false_positives_per_image": m["false_positives_per_image"],
-                    "at_score": m["false_positives_at_score"],
-                    "raw": m["raw"]["average"],
-                    "edges": m["edges"]["average"],
-                }
-            result["arms"][arm] = entry
-    result["config"] = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}
-    write_json(args.out / "decoys.json", _clean(result))
-    for arm, entry in result["arms"].items():
-        for where in ("untrained_objects", "plain_test"):
-            e = entry[where]
-            print(
-                f"{arm:10s} {where:18s}: FP/image {e['false_positives_per_image']:.2f}  AP {e['raw']['ap']:.3f}  "
-                f"ADD-S {100 * e['edges']['adds_correct']:.1f} %"
-            )
-    print(f"wrote {args.out / 'decoys.json'}")
+    tests = {"untrained_objects": untrained, "plain_test": args.plain}
+    result["arms"] = score_arms(arms, tests, args.images)
+    finish_arms(result, args, "decoys", tests)
 
 
 if __name__ == "__main__":

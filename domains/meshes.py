@@ -319,6 +319,33 @@ def marker_files(marker_id: int, size: float) -> tuple[Path, Path, float]:
     return obj, png, printed
 
 
+def surface_image(rgb, grain: float, seed: int, px: int = 1024) -> np.ndarray:
+    """A table top's texture (BGR): wood-like bands bent by low-frequency noise plus fine speckle, their
+    strength `grain`, around the base colour `rgb` (0-1)."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:px, 0:px].astype(np.float32) / px
+    bend = cv2.resize(rng.normal(0, 1, (8, 8)).astype(np.float32), (px, px), interpolation=cv2.INTER_CUBIC)
+    bands = np.sin(2 * np.pi * (rng.uniform(10, 30) * y + 0.6 * bend + 0.05 * x))
+    speckle = cv2.GaussianBlur(rng.normal(0, 1, (px, px)).astype(np.float32), (0, 0), 1.2)
+    shade = 1.0 + grain * (0.18 * bands + 0.10 * speckle)
+    img = np.clip(np.asarray(rgb, np.float32)[::-1][None, None, :] * shade[..., None] * 255, 0, 255)
+    return img.astype(np.uint8)
+
+
+def surface_files(rgb, grain: float, seed: int, size: tuple[float, float]) -> tuple[Path, Path]:
+    """(OBJ quad of `size` (m) centred on its origin, texture PNG) for a textured table top."""
+    key = _key(tuple(round(float(c), 4) for c in rgb), round(grain, 4), seed, size)
+    obj, png = cache_dir() / f"surface_{key}.obj", cache_dir() / f"surface_{key}.png"
+    if not png.exists():
+        _atomic_write_image(png, surface_image(rgb, grain, seed))
+    if not obj.exists():
+        hx, hy = size[0] / 2, size[1] / 2
+        verts = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]])
+        uvs = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+        write_obj(obj, verts, np.array([[0, 1, 2], [0, 2, 3]]), uvs)
+    return obj, png
+
+
 def model_points(spec: ButtonSpec | BoardSpec, n: int = 500, seed: int = 0) -> np.ndarray:
     """`n` points on the object's surface (object frame, metres), the model points of pose metrics."""
     mesh = button_mesh(spec) if isinstance(spec, ButtonSpec) else board_mesh(spec)

@@ -7,10 +7,12 @@ Usage: python bench/decoys.py --plain DIR --plain-run DIR [--decoy-data DIR] [--
 train_arm` (e.g. `bench/ar_vs_renders.py`'s AR arm). The decoy arm's dataset is the same generator, same
 backgrounds, seed and region, with TRAIN_DECOYS placed and rendered but never labelled; it is made
 (resumably) unless given, and its net trained with the plain run's settings (same samples). Both nets
-are scored on a fresh AR test set (`--images`, its own captured backgrounds and seed) holding UNTRAINED
-objects, none of them among the decoys, and on the plain dataset's test split: AP, ADD-S and false
-positives per image at the score the robot acts on. `--scenes`, `--workers` and `--resume` go to the
-dataset generators (images and worker processes; a re-run goes on). About 25 minutes on two cores.
+are scored on two fresh AR test sets (`--images` each, their own captured backgrounds and seeds) holding
+objects no net was trained on, none of them among the decoys: UNTRAINED_SCREWS, and LOOKALIKES (parts
+shaped like ours in other colours, added to a user catalogue under RUNS/objects); and on the plain
+dataset's test split: AP, ADD-S and false positives per image at the score the robot acts on.
+`--scenes`, `--workers` and `--resume` go to the dataset generators (images and worker processes; a re-
+run goes on). About 25 minutes on two cores.
 """
 
 from __future__ import annotations
@@ -24,7 +26,37 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench.common import ar_dataset, arm_parser, finish_arms, machine, score_arms, train_arm  # noqa: E402
 
 TRAIN_DECOYS = "m6x30_hex,m8x50_socket"  # screws: a hex head and a long socket head
-UNTRAINED = "m8x16_round,m8x25_socket,m4x40_countersunk"  # a button-like round head among them
+UNTRAINED_SCREWS = "m8x16_round,m8x25_socket,m4x40_countersunk"  # a button-like round head among them
+# untrained parts shaped like ours in other colours (user objects, made here): a button-sized cap, a
+# safety-button-sized puck, a board-sized plate without holes
+LOOKALIKES = {
+    "cap_blue": ("cylinder", (0.014, 0.022), (0.15, 0.3, 0.8, 1.0), "z"),
+    "puck_yellow": ("cylinder", (0.02, 0.014), (0.9, 0.75, 0.1, 1.0), "z"),
+    "plate_grey": ("box", (0.09, 0.05, 0.012), (0.6, 0.6, 0.62, 1.0), "none"),
+}
+
+
+def lookalike_objects(folder: Path) -> str:
+    """Add LOOKALIKES to a user catalogue in `folder` (made once) and point the catalogue there; returns
+    them as a `--decoys` list."""
+    import os
+
+    import trimesh
+
+    from domains import user_objects
+
+    folder.mkdir(parents=True, exist_ok=True)
+    os.environ["TEACHCELL_OBJECTS"] = str(folder.resolve())
+    for name, (kind, size, rgba, symmetry) in LOOKALIKES.items():
+        if user_objects.load(name) is None:
+            if kind == "cylinder":
+                mesh = trimesh.creation.cylinder(radius=size[0], height=size[1], sections=48)
+            else:
+                mesh = trimesh.creation.box(size)
+            path = folder / f"{name}.stl"
+            mesh.export(path)
+            user_objects.add_object(name, path, "m", symmetry=symmetry, rgba=rgba)
+    return ",".join(LOOKALIKES)
 
 
 def main() -> None:
@@ -35,14 +67,31 @@ def main() -> None:
     capture = int(plain["backgrounds"])
     decoy_data = args.decoy_data or args.runs / "decoy_data"
     ar_dataset(decoy_data, plain["images"], cfg["seed"], capture, decoys=TRAIN_DECOYS, workers=args.workers)
-    untrained = args.runs / "untrained_test"
-    # its own ten backgrounds, nine of them in the test split (one must be val)
-    ar_dataset(untrained, args.scenes, cfg["seed"] + 1000, 10, decoys=UNTRAINED, workers=args.workers, split=(0, 0, 1))
+    # two test sets, each from its own ten backgrounds, nine of them in the test split (one must be val)
+    tests = {}
+    for i, (what, decoys) in enumerate(
+        (("screws", UNTRAINED_SCREWS), ("lookalikes", lookalike_objects(args.runs / "objects")))
+    ):
+        tests[f"untrained_{what}"] = args.runs / f"untrained_{what}"
+        ar_dataset(
+            tests[f"untrained_{what}"],
+            args.scenes,
+            cfg["seed"] + 1000 + i,
+            10,
+            decoys=decoys,
+            workers=args.workers,
+            split=(0, 0, 1),
+        )
+    tests["plain_test"] = args.plain
     arms = {"no decoys": args.plain_run, "decoys": args.runs / "decoys"}
     settings = json.loads((args.plain_run / "arm.json").read_text())
     train_arm(decoy_data, arms["decoys"], settings["samples"], settings["epochs"])
-    result: dict = {"benchmark": "decoys", "machine": machine(), "train_decoys": TRAIN_DECOYS, "untrained": UNTRAINED}
-    tests = {"untrained_objects": untrained, "plain_test": args.plain}
+    result: dict = {
+        "benchmark": "decoys",
+        "machine": machine(),
+        "train_decoys": TRAIN_DECOYS,
+        "untrained": {"screws": UNTRAINED_SCREWS, "lookalikes": {k: v[:3] for k, v in LOOKALIKES.items()}},
+    }
     result["arms"] = score_arms(arms, tests, args.images)
     finish_arms(result, args, "decoys", tests)
 

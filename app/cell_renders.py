@@ -25,9 +25,16 @@ from app.judge import truth_state
 from app.scene import SceneError, cell_region, random_scene
 from domains.buttons.catalogue import BOARDS
 from perception import bop
-from perception.backgrounds import CELL_JITTER
-from perception.camera import look_at
-from perception.dataset import label_counts, label_objects, object_set, preview, write_image, write_scene_files
+from perception.backgrounds import jittered_cell_pose
+from perception.dataset import (
+    centre_in_view,
+    label_counts,
+    label_objects,
+    object_set,
+    preview,
+    write_image,
+    write_scene_files,
+)
 
 SEED_BASE = 20_000
 
@@ -55,16 +62,6 @@ def split_of(scene: int, config: RenderConfig) -> str:
     return "val" if u < config.test_fraction + config.val_fraction else "train"
 
 
-def camera_poses(cell: Cell, n: int, rng: np.random.Generator) -> list[np.ndarray]:
-    """`n` poses around the cell camera, drawn as `perception.backgrounds.capture` draws its `cell` ones."""
-    out = []
-    for _ in range(n):
-        eye = np.asarray(cell.scene.camera.eye) + rng.uniform(-CELL_JITTER[0], CELL_JITTER[0], 3)
-        aim = np.asarray(cell.scene.camera.target) + np.r_[rng.uniform(-CELL_JITTER[1], CELL_JITTER[1], 2), 0.0]
-        out.append(look_at(eye, aim))
-    return out
-
-
 def _slots(cell: Cell) -> dict[str, str | None]:
     """slot -> the button truly seated in it, from the judge's truth state."""
     slots: dict[str, str | None] = {s: None for b in BOARDS for s in BOARDS[b].slot_names}
@@ -84,14 +81,14 @@ def render_scene(scene: int, config: RenderConfig) -> list[dict]:
     with Cell(spec) as cell:
         k = spec.camera.intrinsics
         slots = _slots(cell)
-        for view, pose in enumerate(camera_poses(cell, config.views, rng)):
+        # drawn as `perception.backgrounds.capture` draws its `cell` photos
+        for view, pose in enumerate(jittered_cell_pose(spec.camera, rng) for _ in range(config.views)):
             frame = cell.render(camera_pose=pose, segmentation=True, rng=np.random.default_rng([seed, view]))
             to_camera = np.linalg.inv(pose)
             poses, labels, visible = {}, {}, {}
             for name in spec.object_names:
                 T = to_camera @ cell.pose(name)
-                uv = k.project(T[:3, 3][None])[0]
-                if T[2, 3] <= 0.05 or not (0 <= uv[0] < k.width and 0 <= uv[1] < k.height):
+                if not centre_in_view(T, k):
                     continue
                 poses[name], labels[name] = T, name
                 visible[name] = frame.segmentation == cell.bodies[name]

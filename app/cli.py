@@ -237,9 +237,7 @@ def cmd_show(args) -> int:
 
 
 def cmd_dataset(args) -> int:
-    from app.cell import Cell
-    from app.scene import SceneSpec
-    from perception.backgrounds import capture, load_backgrounds, load_calibration
+    from perception.backgrounds import load_backgrounds, load_calibration
     from perception.dataset import DatasetConfig, decoy_names, generate, object_set
 
     try:
@@ -261,17 +259,11 @@ def cmd_dataset(args) -> int:
         )
         source = f"photos {args.backgrounds} with {args.calibration}"
     elif args.capture:
-        from app.environments import capture_in, parse_environments
+        from app.environments import capture_in, capture_source, parse_environments
 
         environments = parse_environments(args.environments)
-        if environments == [0]:
-            with Cell(SceneSpec(seed=args.seed, placements=())) as cell:
-                backgrounds, skipped = capture(cell, args.capture, args.distance, seed=args.seed)
-        else:
-            backgrounds, skipped = capture_in(environments, args.capture, args.distance, args.seed)
-        source = f"captured in the cell: {args.capture} photos, {args.distance}"
-        if environments != [0]:
-            source += f", environments {args.environments}"
+        backgrounds, skipped = capture_in(environments, args.capture, args.distance, args.seed)
+        source = capture_source(args.capture, args.distance, environments)
     else:
         raise CalibrationError("give --capture N (photos taken in the cell) or --backgrounds DIR --calibration FILE")
     for f, why in skipped:
@@ -475,6 +467,13 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def _generator_options(p) -> None:
+    """What every dataset generator takes: where it writes (and resumes), its seed, its processes."""
+    p.add_argument("--out", required=True, help="dataset folder (re-run with the same arguments to resume)")
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+
+
 def _region(text: str):
     """Where objects are placed, in the marker frame: `marker` (+-16 cm around it, the thesis's setup),
     `cell` (the cell's workspace, where solve finds its parts), or `x0,x1,y0,y1` in metres."""
@@ -624,18 +623,14 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--marker-id", type=int, default=0, help="ArUco id (DICT_4X4_50) in the photos (default 0)")
     g.add_argument("--marker-size", type=float, default=0.06, help="marker black side, m (default 0.06)")
     g.add_argument("--n", type=int, default=100, help="images to generate (default 100)")
-    g.add_argument("--out", required=True, help="dataset folder (re-run with the same arguments to resume)")
-    g.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    g.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    _generator_options(g)
     g.set_defaults(func=cmd_dataset)
     r = dsub.add_parser(
         "renders", help="labelled full cell renders (physics-settled scenes, simulator-truth labels) -> BOP dataset"
     )
     r.add_argument("--scenes", type=int, default=100, help="seeded random cell scenes (default 100)")
     r.add_argument("--views", type=int, default=4, help="camera poses per scene, around the cell camera (default 4)")
-    r.add_argument("--out", required=True, help="dataset folder (re-run with the same arguments to resume)")
-    r.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    r.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    _generator_options(r)
     r.set_defaults(func=cmd_dataset_renders)
 
     p = sub.add_parser("train", help="train a posenet preset on a BOP dataset (resumes when re-run)")

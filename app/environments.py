@@ -3,7 +3,8 @@ come from one place or from several, and test photos from rooms no net has seen.
 
 Environment 0 is the cell as built; every other k is a seeded other room, the same k always the same.
 A background capture spread over environments takes its share of photos in each, the first with the
-capture's own seed, so `--environments 0` gives exactly the photos a plain capture gives.
+capture's own seed, so `--environments 0` gives exactly the photos (and skip reasons) a plain capture
+gives.
 """
 
 from __future__ import annotations
@@ -66,5 +67,11 @@ def capture_in(
         with Cell(replace(SceneSpec(seed=seed, placements=()), look=environment(k))) as cell:
             got, why = capture(cell, share, distance, seed=seed + 1000 * k)
         backgrounds += got
-        skipped += [(f"environment {k}: {f}", reason) for f, reason in why]
+        skipped += [(f"environment {k}: {f}" if len(environments) > 1 else f, reason) for f, reason in why]
     return backgrounds, skipped
+
+
+def capture_source(n: int, distance: str, environments: list[int]) -> str:
+    """How a capture's photos were taken, for the dataset's record."""
+    rooms = f", environments {','.join(map(str, environments))}" if environments != [0] else ""
+    return f"captured in the cell: {n} photos, {distance}{rooms}"

@@ -122,9 +122,8 @@ def ar_dataset(
     --capture N --distance D --environments E`), parts placed in `region` (`cell`: the cell's workspace;
     `marker`: the thesis's +-16 cm around the marker). Made, finished after a kill, or kept when already
     complete."""
-    from app.cell import Cell
-    from app.scene import SceneSpec, cell_region
-    from perception.backgrounds import capture as take
+    from app.environments import capture_in, capture_source
+    from app.scene import cell_region
     from perception.dataset import DatasetConfig, generate
     from perception.placement import PlacementConfig
 
@@ -132,19 +131,12 @@ def ar_dataset(
     summary = json.loads(done.read_text()) if done.exists() else {}
     if summary.get("images") == n and summary["config"].get("decoys", "") == decoys:
         return summary  # made before: the records would give the same dataset
-    if tuple(environments) == (0,):
-        with Cell(SceneSpec(seed=seed, placements=())) as cell:
-            backgrounds, skipped = take(cell, capture, distance, seed=seed)
-    else:
-        from app.environments import capture_in
-
-        backgrounds, skipped = capture_in(list(environments), capture, distance, seed)
+    backgrounds, skipped = capture_in(list(environments), capture, distance, seed)
     placement = PlacementConfig(*cell_region()) if region == "cell" else PlacementConfig()
     config = DatasetConfig(
         n=n,
         seed=seed,
-        source=f"captured in the cell: {capture} photos, {distance}"
-        + (f", environments {','.join(map(str, environments))}" if tuple(environments) != (0,) else ""),
+        source=capture_source(capture, distance, list(environments)),
         placement=placement,
         decoys=decoys,
         split=tuple(split),

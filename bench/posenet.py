@@ -58,18 +58,25 @@ def truth_instances(cell, classes, T_cam_world):
     return out
 
 
+def held_out_scene(seed: int, sensor: bool = True):
+    """Held-out scene `seed` (SEED_BASE + seed, never trained on), through the sensor unless `sensor`
+    is off."""
+    from app.scene import random_scene, with_sensor
+
+    spec = random_scene(SEED_BASE + seed)
+    return with_sensor(spec) if sensor else spec
+
+
 def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
     from app.cell import Cell
     from app.executor import observe
     from app.judge import truth_state
-    from app.scene import random_scene, with_sensor
     from perception.posenet.evaluate import POINTS, Scored, score_image
     from perception.scene import SceneManager
 
     plugin = _plugin(checkpoint)
     classes = plugin.predictor.classes
-    spec = random_scene(SEED_BASE + seed)
-    with Cell(with_sensor(spec) if sensor else spec) as cell:
+    with Cell(held_out_scene(seed, sensor)) as cell:
         obs = observe(cell)
         t0 = time.perf_counter()
         dets = plugin.perceive(obs)
@@ -105,12 +112,10 @@ def fps(checkpoint: str, frames: int, sensor: bool = True) -> dict:
     """End-to-end plugin rate on one cell scene (image in memory -> undistortion -> predicates)."""
     from app.cell import Cell
     from app.executor import observe
-    from app.scene import random_scene, with_sensor
     from perception.scene import SceneManager
 
     plugin = _plugin(checkpoint)
-    spec = random_scene(SEED_BASE)
-    with Cell(with_sensor(spec) if sensor else spec) as cell:
+    with Cell(held_out_scene(0, sensor)) as cell:
         obs = observe(cell)
     manager = SceneManager(obs.inventory)
     for _ in range(3):

@@ -114,6 +114,14 @@ def load_backgrounds(
     return usable, skipped
 
 
+def jittered_cell_pose(camera, rng: np.random.Generator) -> np.ndarray:
+    """A camera pose about where the cell camera (`camera`: its eye and target) is mounted, eye and aim
+    jittered by CELL_JITTER, as a person photographing the table from there would hold it."""
+    eye = np.asarray(camera.eye) + rng.uniform(-CELL_JITTER[0], CELL_JITTER[0], 3)
+    aim = np.asarray(camera.target) + np.r_[rng.uniform(-CELL_JITTER[1], CELL_JITTER[1], 2), 0.0]
+    return look_at(eye, aim)
+
+
 def capture(cell, n: int, distance: str = "near", seed: int = 0) -> tuple[list[Background], list[tuple[str, str]]]:
     """Photos of the cell's table from `n` camera poses around its marker (the hand-held video).
 
@@ -129,9 +137,7 @@ def capture(cell, n: int, distance: str = "near", seed: int = 0) -> tuple[list[B
     usable, skipped = [], []
     for i in range(n):
         if distance == "cell":
-            eye = np.asarray(cell.scene.camera.eye) + rng.uniform(-CELL_JITTER[0], CELL_JITTER[0], 3)
-            aim = np.asarray(cell.scene.camera.target) + np.r_[rng.uniform(-CELL_JITTER[1], CELL_JITTER[1], 2), 0.0]
-            usable_or_skip(cell, look_at(eye, aim), m, i, usable, skipped)
+            usable_or_skip(cell, jittered_cell_pose(cell.scene.camera, rng), m, i, usable, skipped)
             continue
         r = rng.uniform(*DISTANCES[distance])
         elevation = np.radians(rng.uniform(35, 75))

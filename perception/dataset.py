@@ -140,8 +140,7 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
     poses, labels = {}, {}
     for p in placed:
         cam = background.table @ p.on_surface
-        uv = k.project(cam[:3, 3][None])[0]
-        if cam[2, 3] <= 0.05 or not (0 <= uv[0] < k.width and 0 <= uv[1] < k.height):
+        if not centre_in_view(cam, k):
             log.failures += 1  # outside this photo's view
             continue
         poses[p.name] = cam
@@ -167,6 +166,13 @@ def make_image(i: int, background: Background, config: DatasetConfig) -> dict:
         if p.slot is not None and p.slot in slots and p.name in poses:
             slots[p.slot] = p.name
     return {"image": image, "objects": objects, "slots": slots, "placement": asdict(log), "unknown": unknown}
+
+
+def centre_in_view(camera_to_object: np.ndarray, k) -> bool:
+    """Whether an object's centre lies in the image, at least 5 cm in front of the camera: the parts a
+    generator labels (one cut by the border still is, by its visible mask)."""
+    uv = k.project(camera_to_object[:3, 3][None])[0]
+    return camera_to_object[2, 3] > 0.05 and 0 <= uv[0] < k.width and 0 <= uv[1] < k.height
 
 
 def label_objects(poses: dict, labels: dict, visible_of: dict, k) -> tuple[list[dict], dict[str, int]]:

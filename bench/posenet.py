@@ -32,15 +32,15 @@ SEED_BASE = 5000
 _PLUGIN = {}
 
 
-def _plugin(checkpoint: str):
-    if checkpoint not in _PLUGIN:
+def _plugin(checkpoint: str, engine: str = "auto"):
+    if (checkpoint, engine) not in _PLUGIN:
         import torch
 
         from perception.posenet.plugin import PosenetPerception
 
         torch.set_num_threads(1 if _PLUGIN.get("workers", 1) > 1 else torch.get_num_threads())
-        _PLUGIN[checkpoint] = PosenetPerception(checkpoint)
-    return _PLUGIN[checkpoint]
+        _PLUGIN[checkpoint, engine] = PosenetPerception(checkpoint, engine=engine)
+    return _PLUGIN[checkpoint, engine]
 
 
 def truth_instances(cell, classes, T_cam_world):
@@ -108,13 +108,13 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
     }
 
 
-def fps(checkpoint: str, frames: int, sensor: bool = True) -> dict:
+def fps(checkpoint: str, frames: int, sensor: bool = True, engine: str = "auto") -> dict:
     """End-to-end plugin rate on one cell scene (image in memory -> undistortion -> predicates)."""
     from app.cell import Cell
     from app.executor import observe
     from perception.scene import SceneManager
 
-    plugin = _plugin(checkpoint)
+    plugin = _plugin(checkpoint, engine)
     with Cell(held_out_scene(0, sensor)) as cell:
         obs = observe(cell)
     manager = SceneManager(obs.inventory)
@@ -130,6 +130,7 @@ def fps(checkpoint: str, frames: int, sensor: bool = True) -> dict:
         "fps": 1.0 / float(np.median(times)),
         "median_ms": float(np.median(times) * 1000),
         "network_ms": float(np.median(network) * 1000),
+        "engine": plugin.last["timing"]["engine"],
         "frames": frames,
     }
 
@@ -207,11 +208,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         if args.fps_frames:
             sensor = not args.ideal_camera
+            phi0 = untrained_checkpoint("phi0", checkpoint, Path(tmp))
             result["fps"] = {
                 "lite": fps(checkpoint, args.fps_frames, sensor),
-                "phi0 (untrained, speed only)": fps(
-                    untrained_checkpoint("phi0", checkpoint, Path(tmp)), args.fps_frames, sensor
-                ),
+                "lite, torch eager": fps(checkpoint, args.fps_frames, sensor, engine="torch"),
+                "phi0 (untrained, speed only)": fps(phi0, args.fps_frames, sensor),
+                "phi0, torch eager": fps(phi0, args.fps_frames, sensor, engine="torch"),
             }
             print("fps:", {k: round(v["fps"], 1) for k, v in result["fps"].items()})
         if args.only_fps:  # speed alone on the CPU, into the results of an earlier accuracy run

@@ -29,8 +29,10 @@ MARKER_PX = 240  # black part of the marker in the texture, pixels
 MARKER_DICT = cv2.aruco.DICT_4X4_50
 
 
-def cache_dir() -> Path:
-    root = Path(os.environ.get("TEACHCELL_CACHE", Path.home() / ".cache" / "teachcell")) / "meshes"
+def cache_dir(kind: str = "meshes") -> Path:
+    """The user's cache for what teachcell derives and keeps (meshes; posenet's exported graphs):
+    `TEACHCELL_CACHE`, else ~/.cache/teachcell."""
+    root = Path(os.environ.get("TEACHCELL_CACHE", Path.home() / ".cache" / "teachcell")) / kind
     root.mkdir(parents=True, exist_ok=True)
     return root
 

@@ -37,18 +37,28 @@ def sharpness(image: np.ndarray) -> float:
     return float(cv2.Laplacian(grey, cv2.CV_64F).var())
 
 
-def detect(image: np.ndarray, K: np.ndarray, distortion, marker_id: int, size: float) -> MarkerPose:
-    """Find marker `marker_id` (black side `size` m) and solve its pose; raises MarkerNotFoundError."""
+def find_markers(image: np.ndarray) -> dict[int, np.ndarray]:
+    """Every marker of the dictionary in the image: id -> (4, 2) sub-pixel corners. One detector pass
+    serves all the table's markers (each pass is a few milliseconds of a frame)."""
     grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX  # sub-pixel corners: depth hangs on them
     detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(MARKER_DICT), params)
     corners, ids, _ = detector.detectMarkers(grey)
-    if ids is None or marker_id not in ids.ravel():
-        seen = [] if ids is None else sorted(int(i) for i in ids.ravel())
+    if ids is None:
+        return {}
+    return {int(i): c.reshape(4, 2).astype(np.float64) for i, c in zip(ids.ravel(), corners, strict=True)}
+
+
+def detect(image: np.ndarray, K: np.ndarray, distortion, marker_id: int, size: float, found=None) -> MarkerPose:
+    """Find marker `marker_id` (black side `size` m) and solve its pose; raises MarkerNotFoundError.
+    `found`: the image's `find_markers`, where the caller has it already."""
+    found = find_markers(image) if found is None else found
+    if marker_id not in found:
+        seen = sorted(found)
         raise MarkerNotFoundError(f"no marker {marker_id} found" + (f" (saw ids {seen})" if seen else ""))
-    c = corners[list(ids.ravel()).index(marker_id)].reshape(4, 2).astype(np.float64)
-    h, w = grey.shape
+    c = found[marker_id]
+    h, w = image.shape[:2]
     if (
         c[:, 0].min() < BORDER_PX
         or c[:, 1].min() < BORDER_PX
@@ -83,11 +93,11 @@ def detect_table(image: np.ndarray, K: np.ndarray, distortion, layout) -> Marker
     The corners of all markers found go into one PnP, started from the best single-marker pose, so the
     tilt is pinned by points spread across the table rather than by one marker's four corners. With a
     single marker in view this is `detect` on it; none in view raises MarkerNotFoundError."""
-    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+    markers = find_markers(image)
     found = []
     for marker_id, size, T_table_marker in layout:
         try:
-            pose = detect(grey, K, distortion, marker_id, size)
+            pose = detect(image, K, distortion, marker_id, size, markers)
         except MarkerNotFoundError:
             continue
         s = size / 2

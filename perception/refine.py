@@ -15,6 +15,7 @@ from __future__ import annotations
 from functools import cache
 
 import cv2
+import numba
 import numpy as np
 
 from domains import catalogues
@@ -89,47 +90,83 @@ def _board_points(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray
     return np.vstack(pts)
 
 
-def _search(points, pose, T_cam_table, K, field, stages) -> tuple[np.ndarray, float, float]:
-    """Best planar move of `pose` (table frame) for the points: (pose, mean distance before, after)."""
-    h, w = field.shape
+@numba.njit(parallel=True, cache=True)
+def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cover - compiled
+    """Mean field value of every pose candidate: cam (turns, points, 3) in the camera frame for the
+    unshifted candidate of each turn, shift (moves, 3) in the camera frame; -> (turns, moves).
+
+    One fused loop over candidates and points, where the array form made some twenty temporaries of
+    turns x moves x points; a stage of a board search is about half a million projections."""
+    turns, points = cam.shape[0], cam.shape[1]
+    moves = shift.shape[0]
+    out = np.empty((turns, moves), np.float64)
+    for k in numba.prange(turns * moves):
+        t, m = k // moves, k % moves
+        acc = 0.0
+        for n in range(points):
+            z = max(cam[t, n, 2] + shift[m, 2], 1e-6)
+            u = min(max(np.rint(fx * (cam[t, n, 0] + shift[m, 0]) / z + cx) + 1, 0), w + 1)
+            v = min(max(np.rint(fy * (cam[t, n, 1] + shift[m, 1]) / z + cy) + 1, 0), h + 1)
+            acc += padded[int(v) * (w + 2) + int(u)]
+        out[t, m] = acc / points
+    return out
+
+
+def _turns(R: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """R followed by each turn about the table's normal: (turns, 3, 3)."""
+    c, s = np.cos(angles), np.sin(angles)
+    Rz = np.zeros((len(angles), 3, 3))
+    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
+    return R @ Rz
+
+
+def padded_field(field: np.ndarray) -> np.ndarray:
+    """The field with one pixel of border holding the truncation value (a point that leaves the image
+    costs the most), flattened for the search's look-ups."""
+    return np.pad(field, 1, constant_values=TRUNCATE_PX).ravel().astype(np.float32)
+
+
+def _search(points, pose, T_cam_table, K, padded, hw, stages) -> tuple[np.ndarray, float, float]:
+    """Best planar move of `pose` (table frame) for the points: (pose, mean distance before, after).
+    `padded`: the image's `padded_field`, `hw` the image's height and width."""
+    h, w = hw
     A, b = T_cam_table[:3, :3], T_cam_table[:3, 3]
+    intrinsics = (w, h, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
 
-    # one pixel of border holding the truncation value: a point that leaves the image costs the most
-    padded = np.pad(field, 1, constant_values=TRUNCATE_PX).ravel()
-    A32, b32 = A.astype(np.float32), b.astype(np.float32)
+    def costs(local: np.ndarray, rotations: np.ndarray, centre: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+        cam = (np.einsum("tij,nj->tni", A @ rotations, local) + (A @ centre + b)).astype(np.float32)
+        shift = (offsets @ A.T).astype(np.float32)
+        return _mean_distances(cam, shift, padded, *intrinsics)
 
-    def costs(local: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-        cam = (local.astype(np.float32) @ A32.T + b32)[None] + (offsets.astype(np.float32) @ A32.T)[:, None]
-        z = np.maximum(cam[..., 2], 1e-6)
-        u = np.clip(np.rint(K[0, 0] * cam[..., 0] / z + K[0, 2]) + 1, 0, w + 1).astype(np.int32)
-        v = np.clip(np.rint(K[1, 1] * cam[..., 1] / z + K[1, 2]) + 1, 0, h + 1).astype(np.int32)
-        return padded[v * (w + 2) + u].mean(axis=1)
+    def cost_at(T: np.ndarray) -> float:
+        return float(costs(points, T[None, :3, :3], T[:3, 3], np.zeros((1, 3)))[0, 0])
 
-    start = float(costs(points @ pose[:3, :3].T + pose[:3, 3], np.zeros((1, 3)))[0])
+    start = cost_at(pose)
     best = pose.copy()
     for stage, (reach, step, turn_reach, turn_step) in enumerate(stages):
         sample = points[:: 3 if stage == 0 else 1]  # the coarse stage needs only every third point
         steps = np.arange(-reach, reach + 1e-12, step)
-        offsets = np.array([(x, y, 0.0) for x in steps for y in steps])
+        x, y = np.meshgrid(steps, steps, indexing="ij")
+        offsets = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
         turns = np.arange(-turn_reach, turn_reach + 1e-12, turn_step) if turn_step else np.zeros(1)
-        centre, cost = best.copy(), np.inf  # the grid holds the standstill, so a stage never loses ground
-        for turn in turns:
-            c, s = np.cos(turn), np.sin(turn)
-            R = centre[:3, :3] @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-            values = costs(sample @ R.T + centre[:3, 3], offsets)
-            i = int(np.argmin(values))
-            if values[i] < cost - 1e-9:
-                cost = float(values[i])
-                best = np.eye(4)
-                best[:3, :3], best[:3, 3] = R, centre[:3, 3] + offsets[i]
-    return best, start, float(costs(points @ best[:3, :3].T + best[:3, 3], np.zeros((1, 3)))[0])
+        # the grid holds the standstill (turn 0, no shift), so a stage never loses ground
+        rotations = _turns(best[:3, :3], turns)
+        values = costs(sample, rotations, best[:3, 3], offsets)
+        t, m = np.unravel_index(int(np.argmin(values)), values.shape)
+        moved = np.eye(4)
+        moved[:3, :3], moved[:3, 3] = rotations[t], best[:3, 3] + offsets[m]
+        best = moved
+    return best, start, cost_at(best)
 
 
 class EdgeAligner:
     """Edge alignment in one image, for the support prior to call on each part it puts on the table."""
 
-    def __init__(self, image_rgb: np.ndarray, K: np.ndarray, T_cam_table: np.ndarray):
-        self.field = edge_field(image_rgb)
+    def __init__(self, image_rgb: np.ndarray, K: np.ndarray, T_cam_table: np.ndarray, field: np.ndarray | None = None):
+        """`field`: the image's `edge_field`, where the caller made it already (posenet makes it on
+        the other core while the network runs)."""
+        self.field = edge_field(image_rgb) if field is None else field
+        self.padded = padded_field(self.field)
         self.K, self.T_cam_table = K, T_cam_table
         self.camera = np.linalg.inv(T_cam_table)[:3, 3]
         self.log: list[dict] = []
@@ -139,14 +176,18 @@ class EdgeAligner:
         if label not in BOARDS or pose[2, 2] < 0.99:
             return pose
         points = _board_points(label, pose, self.camera)
-        return self._note(label, pose, *_search(points, pose, self.T_cam_table, self.K, self.field, BOARD_STAGES))
+        return self._note(
+            label, pose, *_search(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape, BOARD_STAGES)
+        )
 
     def button(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A button standing on the table, slid onto its face rim."""
         model = LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label  # the look-alikes share one body
         if model not in BUTTONS or pose[2, 2] < 0.99:
             return pose
-        found = _search(button_edges(model), pose, self.T_cam_table, self.K, self.field, BUTTON_STAGES)
+        found = _search(
+            button_edges(model), pose, self.T_cam_table, self.K, self.padded, self.field.shape, BUTTON_STAGES
+        )
         return self._note(label, pose, *found)
 
     def _note(self, label, pose, moved, before, after) -> np.ndarray:

@@ -293,3 +293,33 @@ def test_resting_pose_choice_weighs_the_network_tilt_by_its_measured_calibration
     uninformative = {"upright": (32.5, 30.6), "side": (35.2, 31.4)}  # the shipped network's, measured
     assert resting_pose_of(spec, read, uninformative).name == "upright"  # the catalogue's prior decides
     assert resting_pose_of(BOARDS["board3"], P.rot_x(np.radians(150))).name == "flat"  # one way to rest
+
+
+def test_onnx_engine_runs_the_checkpoints_own_network(run, tmp_path):
+    """The exported graph must be the trained network: same outputs as torch, one graph per checkpoint."""
+    from domains.meshes import cache_dir
+    from perception.posenet.predict import Predictor
+
+    out, _, _ = run
+    graph = Predictor(out / "model.pt", engine="onnxruntime")
+    eager = Predictor(out / "model.pt", engine="torch")
+    x = np.random.default_rng(0).normal(size=(1, 3, *eager.preset.input_hw)).astype(np.float32)
+    a, b = graph.engine(x), eager.engine(x)
+    assert set(a) == set(b) == {"cls", "box", "rot", "trans"}
+    for key in a:
+        assert torch.allclose(a[key], b[key], atol=1e-4), key
+    assert graph.engine.graph.parent == cache_dir("onnx") and graph.engine.graph.exists()
+    # another checkpoint (its own weights) gets its own graph, never a stale one
+    other = torch.load(out / "model.pt", weights_only=True)
+    other["model"] = {k: v + 0.01 if v.is_floating_point() else v for k, v in other["model"].items()}
+    torch.save(other, tmp_path / "other.pt")
+    moved = Predictor(tmp_path / "other.pt", engine="onnxruntime")
+    assert moved.engine.graph != graph.engine.graph
+    assert not torch.allclose(moved.engine(x)["cls"], a["cls"])
+    image = np.zeros((720, 1280, 3), np.uint8)
+    K = np.array([[600.0, 0, 640], [0, 600, 360], [0, 0, 1]])
+    T = np.eye(4)
+    T[2, 3] = 0.6
+    assert graph.predict(image, K, T)[1]["engine"] == "onnxruntime"
+    with pytest.raises(ValueError, match="unknown posenet engine 'tensorrt'; available: auto, onnxruntime, torch"):
+        Predictor(out / "model.pt", engine="tensorrt")

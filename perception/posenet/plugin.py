@@ -17,6 +17,7 @@ the inventory is still unlocated, and otherwise reported as ambiguous (no name),
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,7 @@ from domains.objects import BoardSpec
 from perception import lens
 from perception.aruco import MarkerNotFoundError, detect, detect_table
 from perception.plugin import Detection, Observation, Perception, TruthSource
-from perception.refine import EdgeAligner
+from perception.refine import EdgeAligner, edge_field
 
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
 DEFAULT_TILT_SIGMA = 20.0  # degrees: tilt error assumed for a network without a measured calibration
@@ -208,13 +209,15 @@ class PosenetPerception(Perception):
         refine: bool = True,
         marker_id: int = MARKER_ID,
         marker_size: float = MARKER_SIZE,
+        engine: str = "auto",
     ):
+        """`engine`: how the network runs (`perception.posenet.engine`: auto, onnxruntime, torch)."""
         from perception.posenet.predict import Predictor
 
         path = Path(checkpoint) if checkpoint else default_checkpoint()
         if path is None:
             raise FileNotFoundError("posenet has no checkpoint: pass --checkpoint PATH (from `teachcell train`)")
-        self.predictor = Predictor(path)
+        self.predictor = Predictor(path, engine)
         self.checkpoint = path
         self.score_threshold, self.prior, self.refine = score_threshold, prior, refine
         self.marker_id, self.marker_size = marker_id, marker_size
@@ -227,6 +230,9 @@ class PosenetPerception(Perception):
         if lens.distorts(k):  # the network, the marker and the edges all work on the pinhole image
             image, k = lens.undistort(image, k), lens.pinhole(k)
         K = k.K
+        # the edge field needs only the image: it is drawn on the second core while the marker and the
+        # network run on the first (OpenCV and ONNX Runtime both let go of the interpreter)
+        field = self._pool().submit(edge_field, image) if self.prior and self.refine else None
         try:
             if len(observation.markers) > 1 and observation.marker_pose is not None:
                 # every declared marker in one solve: the table frame is the first marker's
@@ -253,7 +259,7 @@ class PosenetPerception(Perception):
         if self.prior:
             held = observation.believed_held
             skip = tuple(i for i, d in enumerate(raw) if held and d.label in (held, "unknown_button"))
-            aligner = EdgeAligner(image, K, T_cam_table) if self.refine else None
+            aligner = EdgeAligner(image, K, T_cam_table, field.result()) if field is not None else None
             in_table = table_poses(self.predictor, raw, T_cam_table, skip, aligner)
         else:
             in_table = [np.linalg.solve(T_cam_table, d.T) for d in raw]
@@ -271,3 +277,8 @@ class PosenetPerception(Perception):
 
     def _name(self, located, inventory) -> list[Detection]:
         return name_detections(located, inventory)
+
+    def _pool(self) -> ThreadPoolExecutor:
+        if getattr(self, "_workers", None) is None:
+            self._workers = ThreadPoolExecutor(1, thread_name_prefix="posenet-edges")
+        return self._workers

@@ -17,6 +17,7 @@ import torch
 
 from perception.posenet.anchors import decode
 from perception.posenet.data import ClassInfo, to_tensor_layout
+from perception.posenet.engine import engine as make_engine
 from perception.posenet.geometry import Warp, frame_warp, roi_warp
 from perception.posenet.loss import lift_translation, rotvec_to_matrix
 from perception.posenet.model import PoseNet
@@ -62,7 +63,7 @@ def decode_outputs(out: dict, anchors, strides, K: torch.Tensor, score_threshold
 
 
 class Predictor:
-    def __init__(self, checkpoint: str | Path):
+    def __init__(self, checkpoint: str | Path, engine: str = "auto"):
         path = Path(checkpoint)
         if not path.exists():
             raise FileNotFoundError(f"posenet checkpoint {path} does not exist")
@@ -75,6 +76,7 @@ class Predictor:
         self.model.load_state_dict({k: v.float() for k, v in ckpt["model"].items()})
         self.model.eval()
         self.config = cfg
+        self.engine = make_engine(engine, self.model, self.preset.input_hw, path)
 
     def warp(self, image_hw, K: np.ndarray, T_cam_table: np.ndarray | None) -> Warp:
         if self.preset.roi:
@@ -95,10 +97,10 @@ class Predictor:
     ) -> tuple[list[PoseDetection], dict]:
         t0 = time.perf_counter()
         warp = self.warp(image_rgb.shape[:2], K, T_cam_table)
-        x = torch.from_numpy(to_tensor_layout(warp.image(image_rgb, self.preset.input_hw)))[None]
+        x = to_tensor_layout(warp.image(image_rgb, self.preset.input_hw))[None]
         K2 = torch.from_numpy(warp.K(K)).float()
         t1 = time.perf_counter()
-        out = {k: v[0] for k, v in self.model(x).items()}
+        out = self.engine(x)
         t2 = time.perf_counter()
         thr = self.preset.score_threshold if score_threshold is None else score_threshold
         labels, scores, boxes, R, t = decode_outputs(
@@ -119,7 +121,13 @@ class Predictor:
                 )
             )
         t3 = time.perf_counter()
-        return dets, {"prepare_s": t1 - t0, "network_s": t2 - t1, "decode_s": t3 - t2, "warp": warp.matrix.tolist()}
+        return dets, {
+            "prepare_s": t1 - t0,
+            "network_s": t2 - t1,
+            "decode_s": t3 - t2,
+            "warp": warp.matrix.tolist(),
+            "engine": self.engine.name,
+        }
 
 
 def draw_detections(

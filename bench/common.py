@@ -85,20 +85,22 @@ def machine() -> dict[str, Any]:
     }
 
 
-def train_arm(data: Path, run: Path, samples: int, epochs: int = 1) -> dict:
-    """Train one arm of a same-compute comparison: the `lite` preset from the pretrained start, Adam 1e-4,
+def train_arm(data: Path, run: Path, samples: int, epochs: int = 1, preset: str = "lite") -> dict:
+    """Train one arm of a same-compute comparison: `preset` (`lite`) from the pretrained start, Adam 1e-4,
     patience 2, `epochs` epochs of `samples` samples each. Compute is counted in samples, not wall time,
     so an arm trained beside another job has seen exactly as much as one trained alone. An arm already
     trained with the same settings (`run/arm.json`) is kept; a killed one resumes."""
     from perception.posenet.train import TrainConfig, train
 
     settings = {"data": str(data), "samples": samples, "epochs": epochs}
+    if preset != "lite":  # the arms of earlier runs, all `lite`, recorded no preset
+        settings["preset"] = preset
     done = run / "arm.json"
     if (run / "model.pt").exists() and done.exists():
         kept = json.loads(done.read_text())
         if {k: kept.get(k) for k in settings} == settings:
             return kept
-    cfg = TrainConfig(data=str(data), preset="lite", patience=2, epochs=epochs, steps_per_epoch=samples // 8)
+    cfg = TrainConfig(data=str(data), preset=preset, patience=2, epochs=epochs, steps_per_epoch=samples // 8)
     result = train(cfg, run)
     settings["train_minutes"] = round(result["elapsed_s"] / 60, 1)
     write_json(done, settings)
@@ -117,8 +119,9 @@ def ar_dataset(
     workers: int = 1,
     split=(0.8, 0.1, 0.1),
     environments: tuple[int, ...] = (0,),
+    objects: str = "buttons",
 ) -> dict:
-    """An AR dataset of the buttons from `capture` photos taken in the cell (`teachcell dataset generate
+    """An AR dataset of `objects` from `capture` photos taken in the cell (`teachcell dataset generate
     --capture N --distance D --environments E`), parts placed in `region` (`cell`: the cell's workspace;
     `marker`: the thesis's +-16 cm around the marker). Made, finished after a kill, or kept when already
     complete."""
@@ -129,11 +132,13 @@ def ar_dataset(
 
     done = out / "dataset.json"
     summary = json.loads(done.read_text()) if done.exists() else {}
-    if summary.get("images") == n and summary["config"].get("decoys", "") == decoys:
+    made = summary.get("config", {})
+    if summary.get("images") == n and made.get("decoys", "") == decoys and made.get("objects") == objects:
         return summary  # made before: the records would give the same dataset
     backgrounds, skipped = capture_in(list(environments), capture, distance, seed)
     placement = PlacementConfig(*cell_region()) if region == "cell" else PlacementConfig()
     config = DatasetConfig(
+        objects=objects,
         n=n,
         seed=seed,
         source=capture_source(capture, distance, list(environments)),

@@ -26,6 +26,7 @@ class MarkerPose:
     camera_to_marker: np.ndarray  # marker (table) frame in the camera frame, 4x4
     corners: np.ndarray  # (4, 2) pixels: top-left, top-right, bottom-right, bottom-left
     reprojection_px: float
+    ids: tuple[int, ...] = ()  # the markers seen whole in the image and used in the solve
 
 
 class MarkerNotFoundError(ValueError):
@@ -74,7 +75,7 @@ def detect(image: np.ndarray, K: np.ndarray, distortion, marker_id: int, size: f
         raise MarkerNotFoundError(f"marker {marker_id} pose could not be solved")
     proj, _ = cv2.projectPoints(obj, rvec, tvec, K, dist)
     err = float(np.linalg.norm(proj.reshape(4, 2) - c, axis=1).mean())
-    return MarkerPose(P.make(tvec.ravel(), cv2.Rodrigues(rvec)[0]), c, err)
+    return MarkerPose(P.make(tvec.ravel(), cv2.Rodrigues(rvec)[0]), c, err, (marker_id,))
 
 
 def check_photo(image: np.ndarray, K: np.ndarray, distortion, marker_id: int, size: float) -> MarkerPose:
@@ -94,12 +95,13 @@ def detect_table(image: np.ndarray, K: np.ndarray, distortion, layout) -> Marker
     tilt is pinned by points spread across the table rather than by one marker's four corners. With a
     single marker in view this is `detect` on it; none in view raises MarkerNotFoundError."""
     markers = find_markers(image)
-    found = []
+    found, ids = [], []
     for marker_id, size, T_table_marker in layout:
         try:
             pose = detect(image, K, distortion, marker_id, size, markers)
         except MarkerNotFoundError:
             continue
+        ids.append(marker_id)
         s = size / 2
         local = np.array([[-s, s, 0, 1], [s, s, 0, 1], [s, -s, 0, 1], [-s, -s, 0, 1]], np.float64)
         found.append((pose, (local @ np.asarray(T_table_marker).T)[:, :3], T_table_marker))
@@ -109,14 +111,14 @@ def detect_table(image: np.ndarray, K: np.ndarray, distortion, layout) -> Marker
     first, _, T_first = found[0]
     start = first.camera_to_marker @ np.linalg.inv(T_first)
     if len(found) == 1:
-        return MarkerPose(start, first.corners, first.reprojection_px)
+        return MarkerPose(start, first.corners, first.reprojection_px, tuple(ids))
     points = np.vstack([pts for _, pts, _ in found])
     pixels = np.vstack([p.corners for p, _, _ in found])
     rvec, _ = cv2.Rodrigues(start[:3, :3])
     dist = np.asarray(distortion, np.float64)
     ok, rvec, tvec = cv2.solvePnP(points, pixels, K, dist, rvec, start[:3, 3].copy(), True, cv2.SOLVEPNP_ITERATIVE)
     if not ok:
-        return MarkerPose(start, first.corners, first.reprojection_px)
+        return MarkerPose(start, first.corners, first.reprojection_px, tuple(ids))
     proj, _ = cv2.projectPoints(points, rvec, tvec, K, dist)
     err = float(np.linalg.norm(proj.reshape(-1, 2) - pixels, axis=1).mean())
-    return MarkerPose(P.make(tvec.ravel(), cv2.Rodrigues(rvec)[0]), pixels, err)
+    return MarkerPose(P.make(tvec.ravel(), cv2.Rodrigues(rvec)[0]), pixels, err, tuple(ids))

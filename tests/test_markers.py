@@ -40,6 +40,7 @@ def test_four_markers_pin_the_table_where_one_cannot(cell):
     )
     assert single_error > 0.004  # one 6 cm marker at 66 cm: millimetres off (7.7 mm measured)
     assert joint_error < 0.001 and joint_error < single_error / 5
+    assert sorted(four.ids) == sorted(i for i, _, _ in layout) and one.ids == (cell.scene.marker.id,)
     # with only the first marker listed, the joint solve is the single-marker one
     alone = detect_table(image, k.K, k.distortion, layout[:1])
     assert np.allclose(alone.camera_to_marker, one.camera_to_marker)
@@ -80,3 +81,20 @@ def test_edge_alignment_brings_perturbed_parts_back_onto_their_edges(cell):
         found = aligner.button(button, P.make((-0.003, 0.004, 0.0)) @ truth)
         assert np.linalg.norm(found[:2, 3] - truth[:2, 3]) < 0.001
     assert all(entry["edge_px"][1] <= entry["edge_px"][0] for entry in aligner.log)
+
+
+def test_a_detection_centred_on_a_marker_seen_whole_is_the_marker_itself(cell):
+    """Boards and markers are both flat dark-edged rectangles; a part cannot lie on a marker the camera
+    sees whole, so a detection there is dropped, and a part beside the marker is kept."""
+    from perception.posenet.plugin import on_seen_marker
+
+    to_table = np.linalg.inv(cell.marker_pose())
+    layout = [(i, size, to_table @ pose) for i, size, pose in cell.marker_layout()]
+    T_table_cam = to_table @ cell.camera_pose
+    to_camera = np.linalg.inv(T_table_cam)
+    for _, size, T_marker in layout:
+        # centres along the camera ray at any depth: what counts is where the ray meets the table
+        on = (to_camera @ T_marker @ np.array([0.4 * size, -0.4 * size, 0.0, 1.0]))[:3] * 0.9
+        beside = (to_camera @ T_marker @ np.array([0.5 * size + 0.01, 0.0, 0.0, 1.0]))[:3] * 1.1
+        assert on_seen_marker(on, T_table_cam, layout) and not on_seen_marker(beside, T_table_cam, layout)
+        assert not on_seen_marker(on, T_table_cam, [m for m in layout if m[2] is not T_marker])  # not seen

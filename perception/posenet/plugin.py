@@ -175,6 +175,19 @@ def slot_rule(board_world: np.ndarray) -> np.ndarray:
     return BoardSpec.canonical(board_world)
 
 
+def on_seen_marker(centre_cam: np.ndarray, T_table_cam: np.ndarray, markers) -> bool:
+    """Whether the camera ray through a detection's centre meets the table on the black square of a
+    marker seen whole in this image. No part can lie there (it would hide the marker), so such a
+    detection is the marker itself taken for a part: a board and a marker are both flat dark-edged
+    rectangles. `markers`: (id, black side, pose in the table frame) of the markers seen."""
+    on_table = np.r_[_ray_to_plane(T_table_cam, centre_cam, 0.0), 1.0]
+    for _, size, T_table_marker in markers:
+        local = np.linalg.solve(T_table_marker, on_table)
+        if abs(local[0]) < size / 2 and abs(local[1]) < size / 2:
+            return True
+    return False
+
+
 def name_detections(located, inventory) -> list[Detection]:
     """(label, score, pose) -> Detections named from the inventory: the best of each object, look-alikes
     that show no face named by elimination when exactly one is unaccounted for, else left unnamed."""
@@ -233,6 +246,7 @@ class PosenetPerception(Perception):
         # the edge field needs only the image: it is drawn on the second core while the marker and the
         # network run on the first (OpenCV and ONNX Runtime both let go of the interpreter)
         field = self._pool().submit(edge_field, image) if self.prior and self.refine else None
+        layout = [(self.marker_id, self.marker_size, np.eye(4))]
         try:
             if len(observation.markers) > 1 and observation.marker_pose is not None:
                 # every declared marker in one solve: the table frame is the first marker's
@@ -243,15 +257,19 @@ class PosenetPerception(Perception):
                 marker = detect(image, K, k.distortion, self.marker_id, self.marker_size)
             T_cam_table = marker.camera_to_marker
             self._table = (T_cam_table, observation.camera_pose.copy())
-            marker_seen = True
+            marker_seen, seen_markers = True, [m for m in layout if m[0] in marker.ids]
         except MarkerNotFoundError as exc:
             # A part or the arm may hide the marker for a moment; the camera has not moved since it was
             # last seen (same calibrated pose), so that table still holds. Never seen: no table at all.
             last = getattr(self, "_table", None)
             if last is None or not np.allclose(last[1], observation.camera_pose):
                 raise ValueError(f"posenet cannot frame the table: {exc}") from exc
-            T_cam_table, marker_seen = last[0], False
-        raw, timing = self.predictor.predict(image, K, T_cam_table, self.score_threshold)
+            T_cam_table, marker_seen, seen_markers = last[0], False, []
+        found, timing = self.predictor.predict(image, K, T_cam_table, self.score_threshold)
+        # before the prior, which seats buttons on the boards it is given and aligns one board per name
+        T_table_cam = np.linalg.inv(T_cam_table)
+        on_marker = [on_seen_marker(d.t, T_table_cam, seen_markers) for d in found]
+        raw = [d for d, clash in zip(found, on_marker, strict=True) if not clash]
         if observation.marker_pose is not None:
             world_of_table = observation.marker_pose
         else:
@@ -270,6 +288,7 @@ class PosenetPerception(Perception):
             "timing": timing,
             "marker_camera": T_cam_table,
             "marker_seen": marker_seen,
+            "on_marker": [d.label for d, clash in zip(found, on_marker, strict=True) if clash],
             "image": image,  # what the network saw (undistorted), with its pinhole intrinsics
             "intrinsics": k,
         }

@@ -6,6 +6,8 @@ camera-to-table transform the marker gives) and resizes that to 384 x 256. In th
 fills most of the view, so the crop gains only 1.3x (a 22 mm button is about 10 px instead of 8); on a
 photo where the table is a small part of the frame it gains more. EfficientNet-Lite0 (ReLU6, no
 squeeze-excite: fast on a CPU) with a two-cell BiFPN and anchors at scale 2 for small parts.
+`lite_frame` is `lite` on the whole frame, letterboxed: for data without a table to crop to (the
+domain-randomised screws, free in 6D) and for comparing datasets of both kinds under one network.
 `phi0` keeps EfficientPose's phi = 0 sizes (EfficientNet-B0, BiFPN 64
 wide, 3 cells, 3-deep sub-nets, 512 px wide) on the whole frame, letterboxed.
 """
@@ -46,6 +48,9 @@ PRESETS = {
     "phi0": Preset("phi0", "tf_efficientdet_d0", (384, 512), roi=False, pretrained=False),
     "lite": Preset(
         "lite", "tf_efficientdet_lite0", (256, 384), roi=True, fpn_repeats=2, anchor_scale=2.0, pose_depth=2
+    ),
+    "lite_frame": Preset(
+        "lite_frame", "tf_efficientdet_lite0", (256, 384), roi=False, fpn_repeats=2, anchor_scale=2.0, pose_depth=2
     ),
     "tiny": Preset(
         "tiny",

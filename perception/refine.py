@@ -74,10 +74,30 @@ def board_edges(name: str) -> tuple[np.ndarray, tuple[tuple[np.ndarray, np.ndarr
 
 
 @cache
-def button_edges(name: str) -> np.ndarray:
-    """The rim of a button's top face, in its frame."""
+def button_edges(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(the rim of a button's top face, the rim of its head's underside) in its frame."""
     head = catalogues.spec(name).parts[-1]
-    return _circle(head.radius, head.z + head.length / 2)
+    return _circle(head.radius, head.z + head.length / 2), _circle(head.radius, head.z - head.length / 2)
+
+
+def _button_points(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray:
+    """The head's outline as the camera sees it: its face rim, the near half of its lower rim and its
+    two sides. The face rim alone is not enough: on the black arrow button the face meets a black side
+    with no edge, and the rim slid onto the head's strong lower outline instead, 8-10 mm off."""
+    face, lower = button_edges(name)
+    world = lower @ pose[:3, :3].T + pose[:3, 3]
+    outward = (lower * [1.0, 1.0, 0.0]) @ pose[:3, :3].T
+    near = np.einsum("ij,ij->i", outward, world - camera) < 0
+    # the sides: the generators whose surface normal is perpendicular to the line of sight
+    eye = np.linalg.solve(pose, np.r_[camera, 1.0])[:3]
+    radius, reach = float(np.linalg.norm(face[0, :2])), float(np.linalg.norm(eye[:2]))
+    sides = []
+    if reach > radius:
+        towards, spread = np.arctan2(eye[1], eye[0]), np.arccos(radius / reach)
+        for angle in (towards + spread, towards - spread):
+            rim = radius * np.array([np.cos(angle), np.sin(angle)])
+            sides.append(_segment((*rim, lower[0, 2]), (*rim, face[0, 2])))
+    return np.vstack([face, lower[near], *sides])
 
 
 def _board_points(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray:
@@ -186,7 +206,13 @@ class EdgeAligner:
         if model not in BUTTONS or pose[2, 2] < 0.99:
             return pose
         found = _search(
-            button_edges(model), pose, self.T_cam_table, self.K, self.padded, self.field.shape, BUTTON_STAGES
+            _button_points(model, pose, self.camera),
+            pose,
+            self.T_cam_table,
+            self.K,
+            self.padded,
+            self.field.shape,
+            BUTTON_STAGES,
         )
         return self._note(label, pose, *found)
 

@@ -31,8 +31,13 @@ from perception.plugin import Detection, Observation, Perception, TruthSource
 from perception.refine import EdgeAligner, edge_field
 
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
+RECALL_FLOOR = 0.15  # the lowest score an inventory object not otherwise seen is taken at
 DEFAULT_TILT_SIGMA = 20.0  # degrees: tilt error assumed for a network without a measured calibration
-SLOT_SNAP = 0.012  # m: a button centre this close to a slot's axis is taken to sit in it
+# m: a button centre this close to a slot's axis is taken to sit in it. Unambiguous up to 25 mm: the
+# next slot is 50 mm on, and a button standing on the table beside a board (60 mm wide, end slots 30 mm
+# from its ends) has its 11 mm stem outside it, 41 mm or more from any slot's axis. A weak detection of
+# a seated button (only its head shows above the board) was measured 12.8 mm off.
+SLOT_SNAP = 0.02
 MARKER_ID, MARKER_SIZE = 0, 0.06
 
 
@@ -188,6 +193,20 @@ def on_seen_marker(centre_cam: np.ndarray, T_table_cam: np.ndarray, markers) -> 
     return False
 
 
+def recall_inventory(detections: list, acting: float, inventory) -> list:
+    """The detections at or above the acting score, plus, for each inventory object with none there, its
+    best detection down to RECALL_FLOOR. The inventory says the object is in the cell, so a weak reading
+    of it is better than none (a button seated in a board, seen from above, scores lower than one on
+    the table); one that is wrong makes the action's effects fail to show, which the tree catches."""
+    strong = [d for d in detections if d.score >= acting]
+    seen = {d.label for d in strong}
+    weak = {}
+    for d in sorted(detections, key=lambda d: -d.score):
+        if d.score < acting and d.label in inventory and d.label not in seen:
+            weak.setdefault(d.label, d)
+    return strong + list(weak.values())
+
+
 def name_detections(located, inventory) -> list[Detection]:
     """(label, score, pose) -> Detections named from the inventory: the best of each object, look-alikes
     that show no face named by elimination when exactly one is unaccounted for, else left unnamed."""
@@ -265,11 +284,13 @@ class PosenetPerception(Perception):
             if last is None or not np.allclose(last[1], observation.camera_pose):
                 raise ValueError(f"posenet cannot frame the table: {exc}") from exc
             T_cam_table, marker_seen, seen_markers = last[0], False, []
-        found, timing = self.predictor.predict(image, K, T_cam_table, self.score_threshold)
+        acting = self.predictor.preset.score_threshold if self.score_threshold is None else self.score_threshold
+        found, timing = self.predictor.predict(image, K, T_cam_table, min(acting, RECALL_FLOOR))
         # before the prior, which seats buttons on the boards it is given and aligns one board per name
         T_table_cam = np.linalg.inv(T_cam_table)
         on_marker = [on_seen_marker(d.t, T_table_cam, seen_markers) for d in found]
-        raw = [d for d, clash in zip(found, on_marker, strict=True) if not clash]
+        plausible = [d for d, clash in zip(found, on_marker, strict=True) if not clash]
+        raw = recall_inventory(plausible, acting, observation.inventory)
         if observation.marker_pose is not None:
             world_of_table = observation.marker_pose
         else:
@@ -288,7 +309,8 @@ class PosenetPerception(Perception):
             "timing": timing,
             "marker_camera": T_cam_table,
             "marker_seen": marker_seen,
-            "on_marker": [d.label for d, clash in zip(found, on_marker, strict=True) if clash],
+            "on_marker": [d.label for d, clash in zip(found, on_marker, strict=True) if clash and d.score >= acting],
+            "recalled": [d.label for d in raw if d.score < acting],
             "image": image,  # what the network saw (undistorted), with its pinhole intrinsics
             "intrinsics": k,
         }

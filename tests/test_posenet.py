@@ -256,6 +256,21 @@ def test_unknown_buttons_are_named_by_elimination_or_left_ambiguous():
     assert len(dup) == 1 and dup[0].score == 0.9
 
 
+def test_an_inventory_object_seen_nowhere_is_taken_at_its_best_weak_reading():
+    from perception.posenet.plugin import recall_inventory
+    from perception.posenet.predict import PoseDetection
+
+    def det(label, score):
+        return PoseDetection(label, score, np.zeros(4), np.eye(3), np.array([0.0, 0.0, 0.5]))
+
+    found = [det("board3", 0.9), det("red_button", 0.2), det("red_button", 0.25), det("board3", 0.2)]
+    found += [det("arrow_button", 0.18), det("safety_button", 0.22)]
+    kept = recall_inventory(found, 0.3, ("board3", "red_button", "arrow_button"))
+    # board3 is seen strongly (its weak twin is dropped); red's best weak reading and arrow's are taken;
+    # the safety button is not in the inventory, so its weak reading is not
+    assert [(d.label, d.score) for d in kept] == [("board3", 0.9), ("red_button", 0.25), ("arrow_button", 0.18)]
+
+
 class _NoTruth:
     """A cell stand-in for the truth source: any question about object poses fails the test."""
 

@@ -319,6 +319,7 @@ def cmd_train(args) -> int:
         steps_per_epoch=args.steps_per_epoch,
         workers=args.workers,
         time_budget_s=args.time_budget_min * 60 if args.time_budget_min else None,
+        init=str(args.init) if args.init else None,
     )
     try:
         result = train(cfg, Path(args.out))
@@ -400,6 +401,7 @@ def cmd_eval_semantics(args) -> int:
             noise_mm=args.noise_mm,
             limit=args.limit,
             seed=args.seed,
+            edges=not args.no_edges,
         )
     except (ValueError, FileNotFoundError) as exc:
         raise PerceptionError(str(exc)) from exc
@@ -411,6 +413,7 @@ def cmd_eval_semantics(args) -> int:
             "perception": args.perception,
             "noise_mm": args.noise_mm,
             "checkpoint": args.checkpoint,
+            "poses": "truth" if args.perception == "oracle" else "prior" + ("" if args.no_edges else " + edges"),
         }
     )
     out = Path(args.out)
@@ -646,6 +649,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps-per-epoch", type=int, help="batches an epoch (default: the whole training split)")
     p.add_argument("--workers", type=int, default=1, help="data-loading processes")
     p.add_argument("--time-budget-min", type=float, help="stop after this many minutes; re-run to go on")
+    p.add_argument(
+        "--init", help="go on from this checkpoint's weights (e.g. the shipped one; same preset and classes)"
+    )
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser(
@@ -670,6 +676,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint", help="model.pt from `teachcell train` (semantics: default the shipped one)")
     p.add_argument("--perception", default="posenet", help="semantics: posenet or oracle (the dataset's true poses)")
     p.add_argument("--noise-mm", type=float, default=0.0, help="semantics with oracle: pose noise sigma, mm")
+    p.add_argument(
+        "--no-edges", action="store_true", help="semantics with posenet: support prior only, no edge alignment"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="folder for metrics.json, results.csv and overlays")
     p.add_argument("--split", default="test")

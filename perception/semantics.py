@@ -160,9 +160,11 @@ def from_dataset(
     noise_mm: float = 0.0,
     limit: int | None = None,
     seed: int = 0,
+    edges: bool = True,
 ) -> list[SemanticImage]:
     """Semantic images of a BOP split: detections from `oracle` (the dataset's true poses, optional
-    seeded noise) or `posenet` (the network on the image, support prior on), all in the table frame."""
+    seeded noise) or `posenet` (the network on the image with the support prior and, unless `edges` is
+    off, the edge alignment: the poses the plugin acts on), all in the table frame."""
     import json
 
     import cv2
@@ -178,6 +180,7 @@ def from_dataset(
     if perception == "posenet":
         from perception.posenet.plugin import default_checkpoint, table_poses
         from perception.posenet.predict import Predictor
+        from perception.refine import EdgeAligner
 
         path = checkpoint or default_checkpoint()
         if path is None:
@@ -208,9 +211,9 @@ def from_dataset(
         else:
             rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path)), cv2.COLOR_BGR2RGB)
             dets, _ = predictor.predict(rgb, f.K, f.T_cam_table)
-            located = [
-                (d.label, d.score, T) for d, T in zip(dets, table_poses(predictor, dets, f.T_cam_table), strict=True)
-            ]
+            aligner = EdgeAligner(rgb, f.K, f.T_cam_table) if edges else None
+            poses = table_poses(predictor, dets, f.T_cam_table, aligner=aligner)
+            located = [(d.label, d.score, T) for d, T in zip(dets, poses, strict=True)]
         slots = semantic[f.rgb_path.parent.parent][str(f.im)]["slots"]
         out.append(SemanticImage(name_detections(located, inventory), slots))
     return out

@@ -25,7 +25,7 @@ from perception.posenet.geometry import Warp, project, roi_warp  # noqa: E402
 from perception.posenet.loss import posenet_loss  # noqa: E402
 from perception.posenet.model import PoseNet  # noqa: E402
 from perception.posenet.presets import PRESETS  # noqa: E402
-from perception.posenet.train import TrainConfig, train  # noqa: E402
+from perception.posenet.train import TrainConfig, initial_weights, train  # noqa: E402
 
 CELL_REGION = PlacementConfig(x=(0.05, 0.31), y=(0.09, 0.57))
 
@@ -147,6 +147,28 @@ def test_training_writes_checkpoints_that_load_weights_only_and_resumes(run, tmp
     assert rest["finished"] and rest["epochs_done"] == 2
     with pytest.raises(ValueError, match="other settings"):
         train(TrainConfig(**{**cfg.__dict__, "lr": 1e-3}), tmp_path / "r", log=lambda *_: None)
+
+
+def test_training_goes_on_from_a_shipped_checkpoints_weights(run, tmp_path):
+    out, cfg, _ = run
+    shipped = torch.load(out / "model.pt", weights_only=True)["model"]
+    # lr 0: the one step taken moves no weight, so the run starts exactly where the checkpoint ended
+    still = TrainConfig(**{**cfg.__dict__, "epochs": 1, "steps_per_epoch": 1, "lr": 0.0, "init": str(out / "model.pt")})
+    train(still, tmp_path / "go_on", log=lambda *_: None)
+    weights = torch.load(tmp_path / "go_on" / "last.pt", weights_only=True)["model"]
+    convs = [k for k, v in shipped.items() if k.endswith(".weight") and v.dim() == 4]
+    assert convs and all(torch.equal(weights[k], shipped[k].float()) for k in convs)
+    fresh = TrainConfig(**{**still.__dict__, "init": None})
+    train(fresh, tmp_path / "fresh", log=lambda *_: None)
+    other = torch.load(tmp_path / "fresh" / "last.pt", weights_only=True)["model"]
+    assert not all(torch.equal(other[k], shipped[k].float()) for k in convs)
+    names = json.loads(json.dumps(torch.load(out / "model.pt", weights_only=True)["config"]["classes"]["names"]))
+    with pytest.raises(ValueError, match="preset 'tiny'"):
+        initial_weights(out / "model.pt", "lite", names)
+    with pytest.raises(ValueError, match="classes"):
+        initial_weights(out / "model.pt", "tiny", names[:-1])
+    with pytest.raises(FileNotFoundError, match="no such checkpoint"):
+        initial_weights(tmp_path / "none.pt", "tiny", names)
 
 
 def test_eval_writes_metrics_csv_and_overlays(run, data, tmp_path, capsys):

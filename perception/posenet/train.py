@@ -43,6 +43,7 @@ class TrainConfig:
     workers: int = 1
     save_every_s: float = 300.0
     time_budget_s: float | None = None  # stop (resumably) after this much training time
+    init: str | None = None  # start from this checkpoint's weights (fresh optimiser): training goes on
 
 
 def _atomic_save(obj, path: Path) -> None:
@@ -107,6 +108,23 @@ def export(state: dict, config: dict, path: Path) -> None:
     )
 
 
+def initial_weights(path: Path, preset_name: str, names) -> dict:
+    """Weights of an earlier checkpoint to go on from: a shipped network trained within one time budget
+    keeps learning under the next one without its optimiser state (which the shipped form drops). The
+    preset and the classes must be the ones trained now, or the heads would not fit."""
+    if not path.exists():
+        raise FileNotFoundError(f"--init {path}: no such checkpoint")
+    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    cfg = ckpt.get("config", {})
+    had = cfg.get("preset", {}).get("name")
+    if had != preset_name:
+        raise ValueError(f"--init {path}: trained with preset {had!r}, this run uses {preset_name!r}")
+    had_names = list(cfg.get("classes", {}).get("names", []))
+    if had_names != list(names):
+        raise ValueError(f"--init {path}: classes {had_names} differ from the data's {list(names)}")
+    return {k: v.float() if v.is_floating_point() else v for k, v in ckpt["model"].items()}
+
+
 def train(cfg: TrainConfig, out: Path, log=print) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -123,6 +141,8 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
         val_set.frames = [val_set.frames[i] for i in sorted(keep)]
     val_loader = torch.utils.data.DataLoader(val_set, batch_size=cfg.batch, collate_fn=collate, num_workers=0)
     model = PoseNet(preset, len(classes.names), load_pretrained=cfg.pretrained and preset.pretrained).to(dev)
+    if cfg.init:
+        model.load_state_dict(initial_weights(Path(cfg.init), preset.name, classes.names))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=0.2, patience=cfg.patience, min_lr=cfg.min_lr)
     points = torch.from_numpy(classes.points(preset.model_points)).to(dev)

@@ -197,9 +197,8 @@ class CellExecutor:
                 if found is not None:
                     self.events.append({"event": "found the hole", "label": label, "offset_mm": found * 1000})
                     return None
-                up = P.make((0, 0, RETREAT)) @ self.cell.backend.tcp_pose()
-                self.cell.motion.move_linear(up, "retreat from jam", check=self.checks(ref))
-                return f"{label}: jammed {above * 1000:.1f} mm above the seat with {force:.0f} N on the wrist"
+                stuck = self._back_off("retreat from jam", ref)
+                return f"{label}: jammed {above * 1000:.1f} mm above the seat with {force:.0f} N on the wrist{stuck}"
             return None  # stopped on its seat: the force is the seat pushing back
         if step.mode == "linear" and not descending and self.believed_held is not None and self.faults is not None:
             self.faults.after_lift(action, self.cell)
@@ -209,6 +208,18 @@ class CellExecutor:
                 f"{np.degrees(result.rotation_error):.2f} deg from its target"
             )
         return None
+
+    def _back_off(self, name: str, ref: str | None) -> str:
+        """Straight up after a failed grasp or insertion, under the same collision policy as any move. A
+        refused retreat (the fingers already closer to a part than the margin) leaves the arm where it
+        is and is said in the failure, so the next move is checked from there rather than excused."""
+        up = P.make((0, 0, RETREAT)) @ self.cell.backend.tcp_pose()
+        try:
+            self.cell.motion.move_linear(up, name, check=self.checks(ref))
+        except (UnreachableError, CollisionError, ValueError) as exc:
+            self.events.append({"event": "refused", "label": name, "why": str(exc)})
+            return f"; the arm stays there ({exc})"
+        return ""
 
     def _search_hole(self, target: np.ndarray, label: str, ref: str) -> float | None:
         """The fitter's way with a peg that meets the rim: back off a few millimetres and feel for the
@@ -242,9 +253,8 @@ class CellExecutor:
             # What a robot does after closing on air: open again and back off straight up, so the next
             # attempt starts as taught (fingers open) and nothing is swept by a low joint move.
             self.cell.backend.open_gripper()
-            up = P.make((0, 0, RETREAT)) @ self.cell.backend.tcp_pose()
-            self.cell.motion.move_linear(up, "retreat from miss", check=self.checks(expect))
-            return f"grasp missed: the fingers closed to {grasp.width * 1000:.1f} mm with nothing between them"
+            stuck = self._back_off("retreat from miss", expect)
+            return f"grasp missed: the fingers closed to {grasp.width * 1000:.1f} mm with nothing between them{stuck}"
         self.believed_held = expect
         self.last_grasp_pose = self.cell.backend.tcp_pose()
         return None

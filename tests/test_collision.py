@@ -94,3 +94,26 @@ def test_perceive_pose_leaves_the_workspace_free_of_robot_pixels(cell):
     frame = cell.render(segmentation=True)
     robot = (frame.segmentation & ((1 << 24) - 1)) == cell.robot
     assert (robot & (workspace > 0)).sum() > 1000
+
+
+def test_a_refused_retreat_after_a_missed_grasp_is_said_and_the_arm_stays(cell):
+    """The bench once died here: a miss left the fingertips within the margin of a board, and the
+    straight-up retreat was refused by the same policy as every move. The refusal is now part of the
+    failure, and nothing is excused to let the arm out."""
+    from app.executor import CellExecutor
+    from perception.plugin import load
+    from perception.scene import SceneManager
+
+    executor = CellExecutor(cell, load("oracle"), SceneManager(cell.scene.object_names))
+    executor.perceive()
+    for fingertips, refused in ((0.003, True), (0.030, False)):  # above board3's top at 20 mm; margin 5 mm
+        tcp = P.make((0.45, 0.0, 0.020 + fingertips + 0.012), P.rot_z(np.pi / 2) @ DOWN)
+        cell.motion.move_to(tcp, "over the board")  # placed there unchecked, as the miss had left it
+        before = cell.backend.tcp_pose()[:3, 3].copy()
+        executor.events.clear()
+        why = executor.gripper("close", "red_button")
+        assert why.startswith("grasp missed: the fingers closed")
+        assert ("the arm stays there" in why and "board3" in why) == refused, why
+        moved = np.linalg.norm(cell.backend.tcp_pose()[:3, 3] - before)
+        assert (moved < 1e-3) == refused, moved
+        assert any(e["event"] == "refused" and e["label"] == "retreat from miss" for e in executor.events) == refused

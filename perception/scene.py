@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -72,19 +73,36 @@ def _field(name: str) -> tuple[np.ndarray, float, float]:
     return d.reshape(R.shape), z0, FIELD_STEP
 
 
-def nearest_model_distance(button: str, points: np.ndarray) -> np.ndarray:
-    """(..., 3) points in the button's frame -> distance to its nearest (revolved) model point (m)."""
-    from scipy.ndimage import map_coordinates
-
-    field, z0, step = _field(button)
-    p = np.asarray(points).reshape(-1, 3)
-    i = np.hypot(p[:, 0], p[:, 1]) / step
-    j = (p[:, 2] - z0) / step
+@numba.njit(cache=True)
+def _lookup(field: np.ndarray, z0: float, step: float, x: float, y: float, z: float) -> float:
+    """Bilinear read of the revolved table at a point in the button's frame, plus the way out to it
+    for a point beyond the table (so far poses stay far, however coarse the border)."""
+    i = np.hypot(x, y) / step
+    j = (z - z0) / step
     hi_i, hi_j = field.shape[0] - 1, field.shape[1] - 1
-    ci, cj = np.clip(i, 0, hi_i), np.clip(j, 0, hi_j)
-    d = map_coordinates(field, [ci, cj], order=1, mode="nearest")
-    d = d + np.hypot(i - ci, j - cj) * step  # outside the table: at least this much farther
-    return d.reshape(np.shape(points)[:-1])
+    ci, cj = min(max(i, 0.0), hi_i), min(max(j, 0.0), hi_j)
+    i0, j0 = min(int(ci), hi_i - 1), min(int(cj), hi_j - 1)
+    fi, fj = ci - i0, cj - j0
+    d = (field[i0, j0] * (1 - fj) + field[i0, j0 + 1] * fj) * (1 - fi)
+    d += (field[i0 + 1, j0] * (1 - fj) + field[i0 + 1, j0 + 1] * fj) * fi
+    return d + np.hypot(i - ci, j - cj) * step
+
+
+@numba.njit(cache=True)
+def _mean_lookup(field: np.ndarray, z0: float, step: float, pts: np.ndarray, rel: np.ndarray) -> np.ndarray:
+    """Per relative pose (T, 4, 4): the mean table distance of the points moved by it, in one pass
+    (no (T, N, 3) array is made: the semantics sweep calls this for every button of every image)."""
+    out = np.empty(rel.shape[0])
+    for t in range(rel.shape[0]):
+        acc = 0.0
+        for n in range(pts.shape[0]):
+            p = pts[n]
+            x = rel[t, 0, 0] * p[0] + rel[t, 0, 1] * p[1] + rel[t, 0, 2] * p[2] + rel[t, 0, 3]
+            y = rel[t, 1, 0] * p[0] + rel[t, 1, 1] * p[1] + rel[t, 1, 2] * p[2] + rel[t, 1, 3]
+            z = rel[t, 2, 0] * p[0] + rel[t, 2, 1] * p[1] + rel[t, 2, 2] * p[2] + rel[t, 2, 3]
+            acc += _lookup(field, z0, step, x, y, z)
+        out[t] = acc / pts.shape[0]
+    return out
 
 
 def ads_distance(button: str, pose: np.ndarray, target: np.ndarray) -> float:
@@ -93,11 +111,21 @@ def ads_distance(button: str, pose: np.ndarray, target: np.ndarray) -> float:
 
 
 def ads_distances(button: str, pose: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """AD-S from the model at `pose` to the model at each of (T, 4, 4) `targets`, in one vector pass."""
+    """AD-S from the model at `pose` to the model at each of (T, 4, 4) `targets`, in one compiled pass."""
     rel = np.linalg.solve(pose[None], targets)  # each target in the detected pose's frame
-    pts = _points(button)[:QUERY_POINTS]
-    posed = pts @ rel[:, :3, :3].transpose(0, 2, 1) + rel[:, None, :3, 3]
-    return nearest_model_distance(button, posed).mean(axis=1)
+    field, z0, step = _field(button)
+    return _mean_lookup(field, z0, step, _query_points(button), np.ascontiguousarray(rel, dtype=float))
+
+
+@cache
+def _query_points(name: str) -> np.ndarray:
+    return np.ascontiguousarray(_points(name)[:QUERY_POINTS], dtype=float)
+
+
+def prepare_ads(buttons=tuple(BUTTONS)) -> None:
+    """Build the tables and compile the lookup now, so a timed sweep measures distances, not set-up."""
+    for b in buttons:
+        ads_distances(b, np.eye(4), np.eye(4)[None])
 
 
 def ads_distance_kdtree(button: str, pose: np.ndarray, target: np.ndarray) -> float:

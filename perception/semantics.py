@@ -3,8 +3,8 @@
 On images with semantic ground truth (a dataset's `scene_semantic_gt.json`), every button-slot
 distance is computed once per image and metric (centre-to-centre, or AD-S: the mean distance from
 the model points at the seated pose to the nearest model point at the detected pose, looked up for
-all slots in one vector pass in a distance field over the button's axis half-plane: see
-`perception.scene.nearest_model_distance`), then the double-check assignment is swept over
+all slots in one compiled pass in a distance table over the button's axis half-plane: see
+`perception.scene.ads_distances`), then the double-check assignment is swept over
 thresholds. Boards are symmetric, so a board's predicted slot names and their reversed twin are both
 compared with the truth and the one with more agreements counts, as the thesis does. The result is
 precision, recall and F1 per threshold, the best-F1 threshold per metric, the sweep's time per
@@ -22,7 +22,7 @@ import numpy as np
 
 from domains.buttons.catalogue import BOARDS, BUTTONS
 from perception.plugin import Detection
-from perception.scene import ads_distances
+from perception.scene import ads_distances, prepare_ads
 
 THRESHOLDS = np.linspace(0.002, 0.080, 79)  # m: 2 to 80 mm in 1 mm steps
 METRICS = ("cc", "ads")
@@ -92,6 +92,9 @@ def count(pred: dict[str, str], truth: dict[str, str | None]) -> tuple[int, int,
 def sweep(images: Iterable[SemanticImage], thresholds: np.ndarray = THRESHOLDS) -> dict:
     images = list(images)
     result = {"images": len(images), "thresholds_mm": (thresholds * 1000).round(3).tolist()}
+    t0 = time.perf_counter()
+    prepare_ads()  # once per process, like building a KD-tree: timed apart from the sweep
+    result["ads_setup_s"] = time.perf_counter() - t0
     for metric in METRICS:
         t0 = time.perf_counter()
         tally = np.zeros((len(thresholds), 3), int)

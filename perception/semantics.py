@@ -155,6 +155,52 @@ def plot(result: dict, path: Path, title: str = "") -> None:
     tmp.replace(path)
 
 
+INVENTORY = (*BOARDS, *BUTTONS)
+
+
+def semantic_truth(data: Path, frames) -> dict[Path, dict]:
+    """Each scene folder's `scene_semantic_gt.json` (slot -> button per image), read once."""
+    import json
+
+    semantic: dict[Path, dict] = {}
+    for scene in sorted({f.rgb_path.parent.parent for f in frames}):
+        sem_file = scene / "scene_semantic_gt.json"
+        if not sem_file.exists():
+            raise ValueError(f"{scene}: no scene_semantic_gt.json (made by `teachcell dataset generate`)")
+        semantic[scene] = json.loads(sem_file.read_text())
+    return semantic
+
+
+def truth_located(frame, names, noise_mm: float, rng: np.random.Generator) -> list:
+    """The dataset's true poses in the table frame as (label, score, pose), optionally with seeded noise."""
+    T_table_cam = np.linalg.inv(frame.T_cam_table)
+    located = []
+    for inst in frame.instances:
+        T = np.eye(4)
+        T[:3, :3] = inst.R
+        T[:3, 3] = inst.t + rng.normal(0, noise_mm / 1000.0, 3) * (noise_mm > 0)
+        located.append((names[inst.cls], 1.0, T_table_cam @ T))
+    return located
+
+
+def network_located(predictor, frame, variants=("edges",)) -> dict[str, list]:
+    """The network on the frame's image, in the table frame, per pose variant: `prior` (the support
+    prior) and `edges` (prior and edge alignment: what the plugin acts on). The network runs once."""
+    import cv2
+
+    from perception.posenet.plugin import table_poses
+    from perception.refine import EdgeAligner
+
+    rgb = cv2.cvtColor(cv2.imread(str(frame.rgb_path)), cv2.COLOR_BGR2RGB)
+    dets, _ = predictor.predict(rgb, frame.K, frame.T_cam_table)
+    out = {}
+    for v in variants:
+        aligner = EdgeAligner(rgb, frame.K, frame.T_cam_table) if v == "edges" else None
+        poses = table_poses(predictor, dets, frame.T_cam_table, aligner=aligner)
+        out[v] = [(d.label, d.score, T) for d, T in zip(dets, poses, strict=True)]
+    return out
+
+
 def from_dataset(
     data: Path,
     split: str = "test",
@@ -168,9 +214,6 @@ def from_dataset(
     """Semantic images of a BOP split: detections from `oracle` (the dataset's true poses, optional
     seeded noise) or `posenet` (the network on the image with the support prior and, unless `edges` is
     off, the edge alignment: the poses the plugin acts on), all in the table frame."""
-    import json
-
-    import cv2
     from tqdm import tqdm
 
     from perception.posenet.data import class_info, read_split
@@ -181,9 +224,8 @@ def from_dataset(
         raise ValueError(f"semantics: unknown perception {perception!r}; valid: oracle, posenet")
     predictor = None
     if perception == "posenet":
-        from perception.posenet.plugin import default_checkpoint, table_poses
+        from perception.posenet.plugin import default_checkpoint
         from perception.posenet.predict import Predictor
-        from perception.refine import EdgeAligner
 
         path = checkpoint or default_checkpoint()
         if path is None:
@@ -191,32 +233,17 @@ def from_dataset(
         predictor = Predictor(path)
     rng = np.random.default_rng(seed)
     classes = class_info(data)
-    inventory = (*BOARDS, *BUTTONS)
     frames = read_split(data, split, classes)
-    semantic: dict[Path, dict] = {}
-    for scene in sorted({f.rgb_path.parent.parent for f in frames}):
-        sem_file = scene / "scene_semantic_gt.json"
-        if not sem_file.exists():
-            raise ValueError(f"{scene}: no scene_semantic_gt.json (made by `teachcell dataset generate`)")
-        semantic[scene] = json.loads(sem_file.read_text())
+    semantic = semantic_truth(data, frames)
     if limit:
         frames = frames[:limit]
+    variant = "edges" if edges else "prior"
     out = []
     for f in tqdm(frames, desc=f"semantics ({perception})", mininterval=2.0):
         if predictor is None:
-            T_table_cam = np.linalg.inv(f.T_cam_table)
-            located = []
-            for inst in f.instances:
-                T = np.eye(4)
-                T[:3, :3] = inst.R
-                T[:3, 3] = inst.t + rng.normal(0, noise_mm / 1000.0, 3) * (noise_mm > 0)
-                located.append((classes.names[inst.cls], 1.0, T_table_cam @ T))
+            located = truth_located(f, classes.names, noise_mm, rng)
         else:
-            rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path)), cv2.COLOR_BGR2RGB)
-            dets, _ = predictor.predict(rgb, f.K, f.T_cam_table)
-            aligner = EdgeAligner(rgb, f.K, f.T_cam_table) if edges else None
-            poses = table_poses(predictor, dets, f.T_cam_table, aligner=aligner)
-            located = [(d.label, d.score, T) for d, T in zip(dets, poses, strict=True)]
+            located = network_located(predictor, f, (variant,))[variant]
         slots = semantic[f.rgb_path.parent.parent][str(f.im)]["slots"]
-        out.append(SemanticImage(name_detections(located, inventory), slots))
+        out.append(SemanticImage(name_detections(located, INVENTORY), slots))
     return out

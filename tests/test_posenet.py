@@ -135,6 +135,7 @@ def test_training_writes_checkpoints_that_load_weights_only_and_resumes(run, tmp
     for name in ("model.pt", "last.pt", "history.json", "training_curve.png"):
         assert (out / name).exists(), name
     ckpt = torch.load(out / "model.pt", weights_only=True)
+    assert isinstance(ckpt["config"]["tilt_calibration"], dict)  # measured on val at export: ready to ship
     assert ckpt["config"]["preset"]["name"] == "tiny" and all(
         v.dtype == torch.float16 for v in ckpt["model"].values() if v.is_floating_point()
     )

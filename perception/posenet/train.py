@@ -108,6 +108,20 @@ def export(state: dict, config: dict, path: Path) -> None:
     )
 
 
+def calibrate(path: Path, data: Path, limit: int | None = 200) -> dict:
+    """Store in an exported checkpoint how far its predicted tilt can be trusted, measured on the
+    validation split (`evaluate.tilt_calibration`): the support prior reads it to choose a resting pose,
+    so every `model.pt` carries its own and no later hand step is needed to ship one."""
+    from perception.posenet.evaluate import tilt_calibration
+    from perception.posenet.predict import Predictor
+
+    calibration = tilt_calibration(Predictor(path, engine="torch"), data, "val", limit)
+    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    ckpt["config"]["tilt_calibration"] = calibration
+    _atomic_save(ckpt, path)
+    return calibration
+
+
 def initial_weights(path: Path, preset_name: str, names) -> dict:
     """Weights of an earlier checkpoint to go on from: a shipped network trained within one time budget
     keeps learning under the next one without its optimiser state (which the shipped form drops). The
@@ -241,6 +255,7 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
         if val < state["best_val"]:
             state["best_val"] = val
             export(model.state_dict(), model_config | {"epoch": epoch + 1, "val_loss": val}, out / "model.pt")
+            calibrate(out / "model.pt", Path(cfg.data), limit=cfg.val_images)
         save(out / f"epoch_{epoch + 1:03d}.pt")
         for old in sorted(out.glob("epoch_*.pt"))[:-KEEP_EPOCHS]:
             old.unlink()

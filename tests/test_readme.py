@@ -103,6 +103,7 @@ PRODUCES = {
     "--out data/cell4k": "data/cell4k/dataset.json",
     "--out data/render4k": "data/render4k/preview.png",
     "--out runs/cell_lite ": "runs/cell_lite/model.pt",
+    "--out runs/cell_lite_more": "runs/cell_lite_more/model.pt",
     "--out runs/cell_lite/eval": "runs/cell_lite/eval/metrics.json",
     "--out runs/cell_lite/semantics": "runs/cell_lite/semantics/semantics.json",
     "perceive photo.jpg": "perceived/overlay.png",

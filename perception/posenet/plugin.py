@@ -126,6 +126,21 @@ def seat_prior(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boa
     return P.make(seated[:3, 3], R)
 
 
+def inside_a_board(T_table_obj: np.ndarray | None, boards: dict) -> bool:
+    """Whether a table-resting hypothesis puts the part's centre inside a detected board's block, where
+    nothing can rest on the table: a part seen there stands on the board, and the one way a button
+    stands on a board is in a slot. (A seated button whose tilt the network reads as lying down would
+    otherwise be laid on its side inside the board, and its slot read as empty.)"""
+    if T_table_obj is None:
+        return False
+    for name, pose in boards.items():
+        x, y, _ = np.linalg.solve(pose, np.append(T_table_obj[:3, 3], 1.0))[:3]
+        sx, sy, _ = BOARDS[name].size
+        if abs(x) < sx / 2 and abs(y) < sy / 2:
+            return True
+    return False
+
+
 def prior_poses(
     labels: list[str],
     scores: list[float],
@@ -136,7 +151,8 @@ def prior_poses(
     aligner=None,
 ):
     """The support prior over one image's detections (table frame): boards flat on the table first,
-    then each button seated in a detected board's slot if it stands on one and is upright, else onto
+    then each button seated in a detected board's slot if it stands on one and is upright (or would
+    otherwise lie inside the board: `inside_a_board`), else onto
     its most probable resting pose on the table; detections in `skip` (a part in the gripper) are left.
     With an `aligner` (perception/refine.py) each board is edge-aligned before the buttons are seated
     on it, and each button left on the table is edge-aligned too."""
@@ -152,8 +168,11 @@ def prior_poses(
         if label in BOARDS or _spec(label) is None or i in skip:
             continue
         rest = resting_pose_of(_spec(label), poses[i][:3, :3], calibration)
-        seated = seat_prior(label, poses[i], T_table_cam, boards) if rest.name == "upright" else None
-        out[i] = seated if seated is not None else support_prior(label, poses[i], T_table_cam, calibration)
+        on_table = support_prior(label, poses[i], T_table_cam, calibration)
+        seated = seat_prior(label, poses[i], T_table_cam, boards)
+        if seated is not None and rest.name != "upright" and not inside_a_board(on_table, boards):
+            seated = None  # lying down beside the board, its ray only passing over a slot
+        out[i] = seated if seated is not None else on_table
         if seated is None and aligner is not None and out[i] is not None:
             out[i] = aligner.button(label, out[i])
     return out

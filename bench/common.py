@@ -76,6 +76,15 @@ def run_scenes(
     return [done[s] for s in sorted(done)]
 
 
+def worker_threads(workers: int) -> None:
+    """One torch thread per worker process when several share the cores, all of them for one. Called in
+    the process that runs the work: `run_scenes` spawns its workers, so a setting made in the parent
+    never reaches them."""
+    import torch
+
+    torch.set_num_threads(1 if workers > 1 else torch.get_num_threads())
+
+
 def machine() -> dict[str, Any]:
     return {
         "platform": platform.platform(),

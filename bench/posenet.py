@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from bench.common import machine, parser, run_scenes, write_json  # noqa: E402
+from bench.common import machine, parser, run_scenes, worker_threads, write_json  # noqa: E402
 
 SEED_BASE = 5000
 _PLUGIN = {}
@@ -34,11 +34,8 @@ _PLUGIN = {}
 
 def _plugin(checkpoint: str, engine: str = "auto"):
     if (checkpoint, engine) not in _PLUGIN:
-        import torch
-
         from perception.posenet.plugin import PosenetPerception
 
-        torch.set_num_threads(1 if _PLUGIN.get("workers", 1) > 1 else torch.get_num_threads())
         _PLUGIN[checkpoint, engine] = PosenetPerception(checkpoint, engine=engine)
     return _PLUGIN[checkpoint, engine]
 
@@ -176,10 +173,11 @@ def cell_summary(recs: list[dict], checkpoint: str, scenes: int, sensor: bool) -
 
 
 class Work:
-    def __init__(self, checkpoint: str, sensor: bool):
-        self.checkpoint, self.sensor = checkpoint, sensor
+    def __init__(self, checkpoint: str, sensor: bool, workers: int):
+        self.checkpoint, self.sensor, self.workers = checkpoint, sensor, workers
 
     def __call__(self, seed: int) -> dict:
+        worker_threads(self.workers)
         return cell_scene(seed, self.checkpoint, self.sensor)
 
 
@@ -200,7 +198,6 @@ def main() -> None:
     checkpoint = str(args.checkpoint or default_checkpoint() or "")
     if not checkpoint:
         raise SystemExit("bench/posenet.py: no checkpoint shipped; pass --checkpoint PATH")
-    _PLUGIN["workers"] = args.workers
     result: dict = {"benchmark": "posenet", "checkpoint": checkpoint, "machine": machine()}
     report = Path(checkpoint).with_suffix(".report.json")
     if report.exists():
@@ -222,7 +219,7 @@ def main() -> None:
             earlier["config"]["fps_frames"] = args.fps_frames
             write_json(args.out / f"{name}.json", _clean(earlier))
             return
-        work = Work(checkpoint, not args.ideal_camera)
+        work = Work(checkpoint, not args.ideal_camera, args.workers)
         recs = run_scenes(name, work, range(args.scenes), args.workers, args.resume, args.out)
         result["cell_scenes"] = cell_summary(recs, checkpoint, args.scenes, not args.ideal_camera)
         if args.data:

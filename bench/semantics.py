@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from bench.common import machine, parser, run_scenes, write_json  # noqa: E402
+from bench.common import machine, parser, run_scenes, worker_threads, write_json  # noqa: E402
 
 ROWS = {
     "posenet, prior + edges": "posenet_edges",
@@ -34,18 +34,16 @@ _CACHE: dict = {}
 class Work:
     """Detections of one test image for every row, as plain lists (JSON records, resumable)."""
 
-    def __init__(self, data: Path, checkpoint: str, noise_mm: float):
-        self.data, self.checkpoint, self.noise_mm = Path(data), checkpoint, noise_mm
+    def __init__(self, data: Path, checkpoint: str, noise_mm: float, workers: int):
+        self.data, self.checkpoint, self.noise_mm, self.workers = Path(data), checkpoint, noise_mm, workers
 
     def _load(self):
         if "frames" not in _CACHE:
-            import torch
-
             from perception.posenet.data import class_info, read_split
             from perception.posenet.predict import Predictor
             from perception.semantics import semantic_truth
 
-            torch.set_num_threads(1 if _CACHE.get("workers", 1) > 1 else torch.get_num_threads())
+            worker_threads(self.workers)
             classes = class_info(self.data)
             frames = read_split(self.data, "test", classes)
             _CACHE.update(
@@ -84,10 +82,8 @@ def main() -> None:
     if not checkpoint:
         raise SystemExit("bench/semantics.py: no checkpoint shipped; pass --checkpoint PATH")
     n = min(args.scenes, len(read_split(args.data, "test", class_info(args.data))))
-    _CACHE["workers"] = args.workers
-    recs = run_scenes(
-        "semantics", Work(args.data, checkpoint, args.noise_mm), range(n), args.workers, args.resume, args.out
-    )
+    work = Work(args.data, checkpoint, args.noise_mm, args.workers)
+    recs = run_scenes("semantics", work, range(n), args.workers, args.resume, args.out)
     result: dict = {"benchmark": "semantics", "N_images": len(recs), "machine": machine(), "rows": {}}
     for row in ROWS:
         images = [

@@ -254,8 +254,12 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
         state["epoch"], state["batch"], state["running"] = epoch + 1, 0, {}
         if val < state["best_val"]:
             state["best_val"] = val
-            export(model.state_dict(), model_config | {"epoch": epoch + 1, "val_loss": val}, out / "model.pt")
-            calibrate(out / "model.pt", Path(cfg.data), limit=cfg.val_images)
+            # calibrated before it takes model.pt's place, so a run killed in between leaves no model.pt
+            # without its calibration (a resumed run exports again only on the next better epoch)
+            fresh = out / ".model.uncalibrated.pt"
+            export(model.state_dict(), model_config | {"epoch": epoch + 1, "val_loss": val}, fresh)
+            calibrate(fresh, Path(cfg.data), limit=cfg.val_images)
+            fresh.replace(out / "model.pt")
         save(out / f"epoch_{epoch + 1:03d}.pt")
         for old in sorted(out.glob("epoch_*.pt"))[:-KEEP_EPOCHS]:
             old.unlink()

@@ -97,6 +97,7 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
     return {
         "seed": seed,
         "rows": scored["rows"],
+        "rows_edges": scored["rows_edges"],
         "state_exact": p == t,
         "slot_atoms": {"tp": len(p & t), "fp": len(p - t), "fn": len(t - p)},
         "perceive_s": seconds,
@@ -135,26 +136,26 @@ def fps(checkpoint: str, frames: int, sensor: bool = True, engine: str = "auto")
 def untrained_checkpoint(preset_name: str, like: str, folder: Path) -> str:
     import torch
 
+    from perception.posenet.checkpoint import save_shipped
     from perception.posenet.model import PoseNet
     from perception.posenet.presets import preset
-    from perception.posenet.train import export
 
     cfg = torch.load(like, map_location="cpu", weights_only=True)["config"]
     p = preset(preset_name)
     model = PoseNet(p, len(cfg["classes"]["names"]), load_pretrained=False)
     path = folder / f"untrained_{preset_name}.pt"
     roi = cfg["roi_box"] if p.roi else None
-    export(model.state_dict(), {**cfg, "preset": p.to_dict(), "roi_box": roi, "untrained": True}, path)
+    save_shipped(model.state_dict(), {**cfg, "preset": p.to_dict(), "roi_box": roi, "untrained": True}, path)
     return str(path)
 
 
 def cell_summary(recs: list[dict], checkpoint: str, scenes: int, sensor: bool) -> dict:
     """Per-class and average AP / AD-S / ADD-S (raw, prior, edges) and slot-atom F1 over scored scenes."""
-    from perception.posenet.evaluate import _scores, _summary
+    from perception.posenet.evaluate import variant_summaries
 
     classes = _plugin(checkpoint).predictor.classes
     rows = [r for rec in recs for r in rec["rows"]]
-    per_class = _scores(rows, list(classes.names), classes.diameters, classes.symmetric)
+    rows_edges = [r for rec in recs for r in rec["rows_edges"]]
     atoms = {k: sum(r["slot_atoms"][k] for r in recs) for k in ("tp", "fp", "fn")}
     prec = atoms["tp"] / max(1, atoms["tp"] + atoms["fp"])
     rec_ = atoms["tp"] / max(1, atoms["tp"] + atoms["fn"])
@@ -162,9 +163,7 @@ def cell_summary(recs: list[dict], checkpoint: str, scenes: int, sensor: bool) -
         "N": len(recs),
         "seeds": f"{SEED_BASE}..{SEED_BASE + scenes - 1}",
         "camera": "sensor: noise 2, blur 0.6 px, lens AZURE_LIKE_DISTORTION" if sensor else "ideal",
-        "raw": _summary(per_class, "raw"),
-        "prior": _summary(per_class, "prior"),
-        "edges": _summary(per_class, "edges"),
+        **variant_summaries(rows, rows_edges, classes),
         "slot_state_exact": sum(r["state_exact"] for r in recs) / max(1, len(recs)),
         "slot_atoms": atoms | {"precision": prec, "recall": rec_, "f1": 2 * prec * rec_ / max(1e-9, prec + rec_)},
         "marker_error_mm_mean": float(np.mean([r["marker_error_mm"] for r in recs])) if recs else None,

@@ -31,6 +31,13 @@ BOARD_STAGES = (
     (0.0008, 0.0002, np.radians(1), np.radians(0.25)),
 )
 BUTTON_STAGES = ((0.01, 0.002, 0.0, 0.0), (0.002, 0.0004, 0.0, 0.0), (0.0005, 0.0001, 0.0, 0.0))
+# a button lying on its side: the network's yaw for it says little, so the whole turn is searched
+LYING_STAGES = (  # the first from each of twelve starting turns 30 degrees apart, the rest from the best
+    (0.008, 0.002, np.radians(10), np.radians(10)),
+    (0.003, 0.001, np.radians(6), np.radians(2)),
+    (0.001, 0.00025, np.radians(2), np.radians(0.5)),
+)
+SEATED_STAGES = ((0.002, 0.0005, 0.0, 0.0),)  # the slot fixes a seated button up to the board's own error
 
 
 def edge_field(image_rgb: np.ndarray) -> np.ndarray:
@@ -100,6 +107,46 @@ def _button_points(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarra
     return np.vstack([face, lower[near], *sides])
 
 
+def body_outline(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray:
+    """The edges a button of any pose shows the camera, every part of its body: each part's two side
+    generators, and each rim point where a surface beside it faces the camera (an exposed end cap seen
+    from its side, or the part's own side). Unlike `_button_points` (the head of a standing button) it
+    holds the stem too, whose outline tells a lying button's head end from its foot. Self-occlusion is
+    not modelled: a rim hidden behind the head costs a bounded amount, the same for every hypothesis."""
+    spec = BUTTONS[name]
+    eye = pose[:3, :3].T @ (camera - pose[:3, 3])  # the camera in the button frame
+    parts = spec.parts
+    out = []
+    for k, c in enumerate(parts):
+        for end, sign in ((c.z - c.length / 2, -1.0), (c.z + c.length / 2, 1.0)):
+            nxt = k + int(sign)
+            covered = 0 <= nxt < len(parts) and parts[nxt].radius >= c.radius
+            cap_seen = not covered and sign * (eye[2] - end) > 0
+            rim = _ring(c.radius, end)
+            side_seen = np.einsum("ij,ij->i", rim * [1.0, 1.0, 0.0], eye - rim) > 0
+            out.append(rim if cap_seen else rim[side_seen])
+        reach = float(np.hypot(eye[0], eye[1]))
+        if reach > c.radius:
+            towards, spread = np.arctan2(eye[1], eye[0]), np.arccos(c.radius / reach)
+            heights = np.linspace(c.z - c.length / 2, c.z + c.length / 2, _steps(c.length))
+            for angle in (towards + spread, towards - spread):
+                line = np.empty((len(heights), 3))
+                line[:, 0], line[:, 1], line[:, 2] = c.radius * np.cos(angle), c.radius * np.sin(angle), heights
+                out.append(line)
+    return np.vstack(out)
+
+
+@cache
+def _ring(radius: float, z: float) -> np.ndarray:
+    ring = _circle(radius, z, 32)
+    ring.setflags(write=False)
+    return ring
+
+
+def _steps(length: float) -> int:
+    return max(2, int(np.ceil(length / SAMPLE_M)) + 1)
+
+
 def _board_points(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray:
     always, sides = board_edges(name)
     pts = [always]
@@ -133,11 +180,12 @@ def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cov
 
 
 def _turns(R: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """R followed by each turn about the table's normal: (turns, 3, 3)."""
+    """R turned about the table's normal by each angle: (turns, 3, 3). (For a flat board or an upright
+    button, the part's own z; for a lying button, not.)"""
     c, s = np.cos(angles), np.sin(angles)
     Rz = np.zeros((len(angles), 3, 3))
     Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
-    return R @ Rz
+    return Rz @ R
 
 
 def padded_field(field: np.ndarray) -> np.ndarray:
@@ -179,6 +227,12 @@ def _search(points, pose, T_cam_table, K, padded, hw, stages) -> tuple[np.ndarra
     return best, start, cost_at(best)
 
 
+def _with_rotation(pose: np.ndarray, R: np.ndarray) -> np.ndarray:
+    out = pose.copy()
+    out[:3, :3] = R
+    return out
+
+
 class EdgeAligner:
     """Edge alignment in one image, for the support prior to call on each part it puts on the table."""
 
@@ -215,6 +269,57 @@ class EdgeAligner:
             BUTTON_STAGES,
         )
         return self._note(label, pose, *found)
+
+    def fit(self, label: str, name: str, pose: np.ndarray) -> tuple[np.ndarray, float]:
+        """One resting hypothesis of a button (table frame) moved onto its body's edges: (pose, mean
+        edge distance in px). `name` "seated" is held near its slot; a lying pose searches the whole
+        turn coarsely from twelve starts, each with the outline that start shows the camera (which rims
+        face the camera changes as a lying button turns), and refines the best."""
+        model = LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label
+
+        def search(start: np.ndarray, stages) -> tuple[np.ndarray, float]:
+            found = _search(
+                body_outline(model, start, self.camera),
+                start,
+                self.T_cam_table,
+                self.K,
+                self.padded,
+                self.field.shape,
+                stages,
+            )
+            return found[0], found[2]
+
+        if name == "seated":
+            return search(pose, SEATED_STAGES)
+        if pose[2, 2] >= 0.99:
+            return search(pose, BUTTON_STAGES)
+        return search(self._lying_start(model, pose), LYING_STAGES[1:])
+
+    def _lying_start(self, model: str, pose: np.ndarray) -> np.ndarray:
+        """The coarse stage of a lying button's search in one compiled call: twelve starting turns 30
+        degrees apart, each with its own outline (padded to one length by repeating points) and turned
+        by the stage's steps, against every planar move."""
+        reach, step, turn_reach, turn_step = LYING_STAGES[0]
+        starts = _turns(pose[:3, :3], np.radians(np.arange(0, 360, 30)))
+        outlines = [body_outline(model, _with_rotation(pose, R), self.camera)[::3] for R in starts]
+        n = max(len(o) for o in outlines)
+        steps = np.arange(-turn_reach, turn_reach + 1e-12, turn_step)
+        rotations = np.concatenate([_turns(R, steps) for R in starts])
+        local = np.repeat(np.stack([np.resize(o, (n, 3)) for o in outlines]), len(steps), axis=0)
+        A, b = self.T_cam_table[:3, :3], self.T_cam_table[:3, 3]
+        cam = (np.einsum("tij,tnj->tni", A @ rotations, local) + (A @ pose[:3, 3] + b)).astype(np.float32)
+        grid = np.arange(-reach, reach + 1e-12, step)
+        x, y = np.meshgrid(grid, grid, indexing="ij")
+        shift = (np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)]) @ A.T).astype(np.float32)
+        h, w = self.field.shape
+        K = self.K
+        values = _mean_distances(
+            cam, shift, self.padded, w, h, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
+        )
+        t, m = np.unravel_index(int(np.argmin(values)), values.shape)
+        best = _with_rotation(pose, rotations[t])
+        best[:3, 3] = pose[:3, 3] + shift[m] @ A  # back from the camera frame: A is a rotation
+        return best
 
     def _note(self, label, pose, moved, before, after) -> np.ndarray:
         shift = float(np.linalg.norm(moved[:3, 3] - pose[:3, 3]) * 1000)

@@ -188,7 +188,7 @@ def network_located(predictor, frame, variants=("edges",)) -> dict[str, list]:
     prior) and `edges` (prior and edge alignment: what the plugin acts on). The network runs once."""
     import cv2
 
-    from perception.posenet.plugin import table_poses
+    from perception.posenet.plugin import read_faces, table_poses
     from perception.refine import EdgeAligner
 
     rgb = cv2.cvtColor(cv2.imread(str(frame.rgb_path)), cv2.COLOR_BGR2RGB)
@@ -197,7 +197,8 @@ def network_located(predictor, frame, variants=("edges",)) -> dict[str, list]:
     for v in variants:
         aligner = EdgeAligner(rgb, frame.K, frame.T_cam_table) if v == "edges" else None
         poses = table_poses(predictor, dets, frame.T_cam_table, aligner=aligner)
-        out[v] = [(d.label, d.score, T) for d, T in zip(dets, poses, strict=True)]
+        labels = read_faces([d.label for d in dets], poses, frame.T_cam_table)
+        out[v] = [(lb, d.score, T) for lb, d, T in zip(labels, dets, poses, strict=True)]
     return out
 
 

@@ -2,8 +2,10 @@
 
 Per class: AP of 2D boxes (IoU >= 0.5); AD-S in mm over the detected instances; ADD-S accuracy
 (correct below 10 % of the diameter, a missed instance counts as wrong); ADD accuracy for the
-asymmetric ones. Everything twice: the network's raw poses and after the support prior (the table
-from the marker), side by side. Writes `metrics.json`, a BOP19 `results.csv` (prior poses) and
+asymmetric ones. Three pose variants side by side: the network's raw poses, after the support prior
+(the table from the marker), and after prior, edge alignment and resting-pose verification (what the
+plugin acts on; scored with the labels it acts on, where a look-alike whose pose hides its face is
+`unknown_button`, so that variant's AP is its own). Writes `metrics.json`, a BOP19 `results.csv` (prior poses) and
 overlay images with predicted (red) and true (green) 3D boxes.
 """
 
@@ -22,7 +24,7 @@ from tqdm import tqdm
 from perception import bop
 from perception.metrics import add, adi, average_precision, iou
 from perception.posenet.data import MIN_VISIBLE, hull_vertices, read_split
-from perception.posenet.plugin import table_poses
+from perception.posenet.plugin import read_faces, table_poses
 from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
 from perception.refine import EdgeAligner
 
@@ -32,8 +34,9 @@ VARIANTS = ("raw", "prior", "edges")
 POINTS = 1000
 
 
-def _scores(rows: list[dict], classes, diameters, symmetric) -> dict:
-    """rows: one per ground-truth instance or unmatched prediction -> per-class metrics."""
+def _scores(rows: list[dict], classes, diameters, symmetric, keys=VARIANTS) -> dict:
+    """rows: one per ground-truth instance or unmatched prediction -> per-class metrics for the pose
+    variants `keys` the rows hold."""
     out = {}
     for c, name in enumerate(classes):
         truth = [r for r in rows if r["gt_cls"] == c]
@@ -41,7 +44,7 @@ def _scores(rows: list[dict], classes, diameters, symmetric) -> dict:
         ap = average_precision([r["score"] for r in preds], [r["gt_cls"] == c for r in preds], len(truth))
         matched = [r for r in truth if r["pred_cls"] == c]
         m = {"n": len(truth), "detected": len(matched), "ap": ap}
-        for key in VARIANTS:
+        for key in keys:
             ds = [r[f"adi_{key}"] for r in matched]
             m[f"ads_mm_{key}"] = float(np.mean(ds) * 1000) if ds else float("nan")
             m[f"adds_correct_{key}"] = sum(d < 0.1 * diameters[c] for d in ds) / len(truth) if truth else float("nan")
@@ -52,6 +55,19 @@ def _scores(rows: list[dict], classes, diameters, symmetric) -> dict:
                 )
         out[name] = m
     return out
+
+
+def variant_summaries(rows: list[dict], rows_edges: list[dict], classes) -> dict:
+    """The thesis's table rows for each pose variant: raw and prior scored with the network's labels,
+    edges (what the plugin acts on) with the labels after `read_faces`, so its AP is its own."""
+    names = list(classes.names)
+    per_class = _scores(rows, names, classes.diameters, classes.symmetric, ("raw", "prior"))
+    acted = _scores(rows_edges, names, classes.diameters, classes.symmetric, ("edges",))
+    return {
+        "raw": _summary(per_class, "raw"),
+        "prior": _summary(per_class, "prior"),
+        "edges": _summary(acted, "edges"),
+    }
 
 
 def _summary(per_class: dict, key: str) -> dict:
@@ -128,12 +144,13 @@ def evaluate_images(
     sizes = model_sizes(names)
     out = Path(out)
     (out / "overlays").mkdir(parents=True, exist_ok=True)
-    rows, csv, times = [], ["scene_id,im_id,obj_id,score,R,t,time"], []
+    rows, rows_edges, csv, times = [], [], ["scene_id,im_id,obj_id,score,R,t,time"], []
     n_images = 0
     for n_img, f in enumerate(tqdm(images, desc=f"eval {tag}", total=total, mininterval=2.0)):
         n_images += 1
         scored = score_image(predictor, f, points)
         rows.extend(scored["rows"])
+        rows_edges.extend(scored["rows_edges"])
         csv.extend(scored["csv"])
         times.append(scored["network_s"])
         if n_img < overlays:
@@ -147,7 +164,7 @@ def evaluate_images(
             cv2.imwrite(
                 str(out / "overlays" / f"{tag}_{f.scene:06d}_{f.im:06d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
             )
-    per_class = _scores(rows, names, classes.diameters, classes.symmetric)
+    summaries = variant_summaries(rows, rows_edges, classes)
     acting = predictor.preset.score_threshold
     # a prediction the robot would act on (score above the preset's threshold) that matches no labelled
     # part: on images with unlabelled objects, a look-alike mistaken for one of ours
@@ -157,9 +174,7 @@ def evaluate_images(
         "false_positives_per_image": false_positives / max(1, n_images),
         "false_positives_at_score": acting,
         "preset": predictor.preset.name,
-        "raw": _summary(per_class, "raw"),
-        "prior": _summary(per_class, "prior"),
-        "edges": _summary(per_class, "edges"),
+        **summaries,
         "network_ms_mean": float(np.mean(times) * 1000) if times else float("nan"),
     }
     metrics["per_class"] = metrics["prior"]["per_class"]
@@ -176,19 +191,47 @@ EVAL_SCORE_THRESHOLD = 0.05
 def score_image(
     predictor: Predictor, f: Scored, points: np.ndarray, score_threshold: float = EVAL_SCORE_THRESHOLD
 ) -> dict:
-    """One image: predictions (raw and with the support prior) matched to its truth -> metric rows."""
-    names = list(predictor.classes.names)
+    """One image: predictions (raw, with the support prior, with prior and edges) matched to its truth
+    -> metric rows. `rows` carry the network's labels (raw and prior poses); `rows_edges` the labels the
+    plugin acts on (`read_faces`: a look-alike whose aligned pose hides its face is unknown_button)."""
     classes = predictor.classes
-    rows, csv = [], []
+    csv = []
     t0 = time.perf_counter()
     dets, timing = predictor.predict(f.rgb, f.K, f.T_cam_table, score_threshold)
+    labels = [d.label for d in dets]
+    acted = labels
     if f.T_cam_table is not None:
         prior = [f.T_cam_table @ T for T in table_poses(predictor, dets, f.T_cam_table)]
         aligner = EdgeAligner(f.rgb, f.K, f.T_cam_table)
-        edges = [f.T_cam_table @ T for T in table_poses(predictor, dets, f.T_cam_table, aligner=aligner)]
+        in_table = table_poses(predictor, dets, f.T_cam_table, aligner=aligner)
+        edges = [f.T_cam_table @ T for T in in_table]
+        acted = read_faces(labels, in_table, f.T_cam_table)
     else:
         prior = edges = [d.T for d in dets]
     elapsed = time.perf_counter() - t0
+    rows = _match(predictor, f, dets, labels, {"raw": [d.T for d in dets], "prior": prior}, points)
+    rows_edges = _match(predictor, f, dets, acted, {"edges": edges}, points)
+    for d, T in zip(dets, prior, strict=True):
+        csv.append(
+            f"{f.scene},{f.im},{classes.obj_ids[classes.names.index(d.label)]},{d.score:.4f},"
+            f"{' '.join(f'{v:.6f}' for v in T[:3, :3].ravel())},"
+            f"{' '.join(f'{v:.3f}' for v in T[:3, 3] * 1000)},{elapsed:.4f}"
+        )
+    return {
+        "rows": rows,
+        "rows_edges": rows_edges,
+        "csv": csv,
+        "detections": dets,
+        "prior": prior,
+        "network_s": timing["network_s"],
+    }
+
+
+def _match(predictor: Predictor, f: Scored, dets: list, labels: list[str], poses: dict, points: np.ndarray) -> list:
+    """Greedy matching by score (IoU >= 0.5 with the true full box, same class) -> one row per true
+    instance (its match's score and pose errors under each key of `poses`) and per unmatched prediction."""
+    names = list(predictor.classes.names)
+    rows = []
     gts = list(f.instances)
     gt_boxes = []
     for g in gts:  # the full box of the true pose: as the network was trained
@@ -203,7 +246,7 @@ def score_image(
     gt_rows = [{"gt_cls": g.cls, "pred_cls": -1, "score": 0.0, "ignored": g.visible < MIN_VISIBLE} for g in gts]
     for i in order:
         d = dets[i]
-        c = names.index(d.label)
+        c = names.index(labels[i])
         j = -1
         if ious is not None:
             cand = np.where(~taken & (np.array([g.cls for g in gts]) == c), ious[i], -1.0)
@@ -213,19 +256,14 @@ def score_image(
             g = gts[j]
             r = gt_rows[j]
             r.update(pred_cls=c, score=d.score)
-            for key, T in (("raw", d.T), ("prior", prior[i]), ("edges", edges[i])):
+            for key, Ts in poses.items():
+                T = Ts[i]
                 r[f"adi_{key}"] = adi(points[c], T[:3, :3], T[:3, 3], g.R, g.t)
                 r[f"add_{key}"] = add(points[c], T[:3, :3], T[:3, 3], g.R, g.t)
         else:
             rows.append({"gt_cls": -1, "pred_cls": c, "score": d.score, "ignored": False})
-        T = prior[i]
-        csv.append(
-            f"{f.scene},{f.im},{classes.obj_ids[c]},{d.score:.4f},"
-            f"{' '.join(f'{v:.6f}' for v in T[:3, :3].ravel())},"
-            f"{' '.join(f'{v:.3f}' for v in T[:3, 3] * 1000)},{elapsed:.4f}"
-        )
     rows.extend(r for r in gt_rows if not r["ignored"] or r["pred_cls"] >= 0)
-    return {"rows": rows, "csv": csv, "detections": dets, "prior": prior, "network_s": timing["network_s"]}
+    return rows
 
 
 def _T(R, t) -> np.ndarray:

@@ -23,12 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES
+from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTTON
 from domains.objects import BoardSpec
 from perception import lens
 from perception.aruco import MarkerNotFoundError, detect, detect_table
 from perception.plugin import Detection, Observation, Perception, TruthSource
 from perception.refine import EdgeAligner, edge_field
+from perception.visibility import face_visible
 
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
 RECALL_FLOOR = 0.15  # the lowest score an inventory object not otherwise seen is taken at
@@ -38,6 +39,10 @@ DEFAULT_TILT_SIGMA = 20.0  # degrees: tilt error assumed for a network without a
 # from its ends) has its 11 mm stem outside it, 41 mm or more from any slot's axis. A weak detection of
 # a seated button (only its head shows above the board) was measured 12.8 mm off.
 SLOT_SNAP = 0.02
+# px of mean edge distance by which another resting hypothesis must beat the rule's choice (bench/rests.py:
+# the best margin on the validation split)
+REST_MARGIN_PX = 0.65
+REST_BOX_WEIGHT_PX = 2.0  # px of edge distance one unit of box IoU is worth (the same sweep)
 MARKER_ID, MARKER_SIZE = 0, 0.06
 
 
@@ -89,15 +94,16 @@ def resting_pose_of(spec, R_pred: np.ndarray, calibration: dict | None = None):
 
 
 def support_prior(
-    label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, calibration: dict | None = None
+    label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, calibration: dict | None = None, rest=None
 ) -> np.ndarray | None:
     """The resting pose this detection is, in the table frame, or None when none fits: the tilt of the
-    most probable resting pose, the predicted yaw, and the depth where the camera ray through the detected
-    centre meets the plane at that pose's height (monocular depth is the network's weakest output)."""
+    most probable resting pose (or of `rest`, a catalogue RestingPose), the predicted yaw, and the depth
+    where the camera ray through the detected centre meets the plane at that pose's height (monocular
+    depth is the network's weakest output)."""
     spec = _spec(label)
     if spec is None:
         return None
-    rest = resting_pose_of(spec, T_table_obj[:3, :3], calibration)
+    rest = rest or resting_pose_of(spec, T_table_obj[:3, :3], calibration)
     R = P.rot_z(_yaw_onto(T_table_obj[:3, :3], rest.pose[:3, :3])) @ rest.pose[:3, :3]
     centre_cam = np.linalg.solve(T_table_cam, T_table_obj)[:3, 3]
     return P.make(_ray_to_plane(T_table_cam, centre_cam, float(rest.pose[2, 3])), R)
@@ -149,6 +155,7 @@ def prior_poses(
     calibration: dict | None = None,
     skip: tuple[int, ...] = (),
     aligner=None,
+    boxes: list | None = None,
 ):
     """The support prior over one image's detections (table frame): boards flat on the table first,
     then each button seated in a detected board's slot if it stands on one and is upright (or would
@@ -169,13 +176,75 @@ def prior_poses(
             continue
         rest = resting_pose_of(_spec(label), poses[i][:3, :3], calibration)
         on_table = support_prior(label, poses[i], T_table_cam, calibration)
-        seated = seat_prior(label, poses[i], T_table_cam, boards)
+        seat = seat_prior(label, poses[i], T_table_cam, boards)
+        seated = seat
         if seated is not None and rest.name != "upright" and not inside_a_board(on_table, boards):
             seated = None  # lying down beside the board, its ray only passing over a slot
         out[i] = seated if seated is not None else on_table
-        if seated is None and aligner is not None and out[i] is not None:
+        if aligner is None or out[i] is None:
+            continue
+        rule = "seated" if seated is not None else rest.name
+        box = None if boxes is None else boxes[i]
+        chosen = verify_rest(aligner, label, poses[i], T_table_cam, boards, seat, rule, box)
+        if chosen is not None:
+            out[i] = chosen
+        elif seated is None and rest.name == "upright":
             out[i] = aligner.button(label, out[i])
     return out
+
+
+def rest_choice(costs_px: dict, ious: dict | None, rule: str, margin_px: float = REST_MARGIN_PX) -> str:
+    """Which resting hypothesis wins: the least edge distance less REST_BOX_WEIGHT_PX per unit of box
+    IoU (how well its projected hull fills the network's 2D box, which tells a lying button's long
+    box from a standing one's), and the rule's choice unless another beats it by `margin_px`."""
+    score = {n: c - REST_BOX_WEIGHT_PX * (ious or {}).get(n, 0.0) for n, c in costs_px.items()}
+    best = min(score, key=score.get)
+    return best if score[best] < score[rule] - margin_px else rule
+
+
+def _box_iou(aligner, label: str, pose: np.ndarray, box) -> float:
+    from perception.metrics import iou
+    from perception.posenet.data import hull_vertices
+    from perception.posenet.geometry import project
+
+    px = project(aligner.K, aligner.T_cam_table @ pose, hull_vertices(_spec(label).name))
+    return float(iou(np.asarray(box), np.r_[px.min(0), px.max(0)])[0, 0])
+
+
+def verify_rest(
+    aligner, label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boards: dict, seat, rule: str, box=None
+) -> np.ndarray | None:
+    """The image's say on how a button rests, where the network's tilt has little: every hypothesis
+    (seated in the slot its ray passes, each catalogue resting pose on the table outside the boards) is
+    moved onto the body's edges and scored by `rest_choice` (with the network's 2D `box`, when given).
+    Returns the winner's pose, or None when the rule's choice stands (the caller then aligns it as
+    before). The network rates tilt this poorly: its calibration reads upright buttons at 29 +- 29
+    degrees and lying ones at 34 +- 31, so without the image a lying button is stood up."""
+    candidates = {}
+    if seat is not None:
+        candidates["seated"] = seat
+    for r in _spec(label).resting_poses:
+        pose = support_prior(label, T_table_obj, T_table_cam, rest=r)
+        if pose is not None and (r.name == rule or not inside_a_board(pose, boards)):
+            candidates[r.name] = pose
+    if rule not in candidates or len(candidates) < 2:
+        return None
+    fits = {name: aligner.fit(label, name, pose) for name, pose in candidates.items()}
+    costs = {n: f[1] for n, f in fits.items()}
+    ious = {n: _box_iou(aligner, label, f[0], box) for n, f in fits.items()} if box is not None else None
+    chosen = rest_choice(costs, ious, rule)
+    aligner.log.append(
+        {
+            "label": label,
+            "rests_px": {n: round(c, 4) for n, c in costs.items()},
+            "box_iou": {n: round(v, 4) for n, v in ious.items()} if ious else None,
+            "rule": rule,
+            "chosen": chosen,
+            "at": candidates[rule][:3, 3].tolist(),
+            "pose": fits[chosen][0].tolist(),
+        }
+    )
+    return None if chosen == rule else fits[chosen][0]
 
 
 def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tuple[int, ...] = (), aligner=None) -> list:
@@ -191,7 +260,22 @@ def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tupl
         predictor.config.get("tilt_calibration"),
         skip,
         aligner,
+        [d.box for d in detections],
     )
+
+
+def read_faces(labels: list[str], poses_table: list, T_cam_table: np.ndarray, skip: tuple[int, ...] = ()) -> list[str]:
+    """The labels a robot may act on: a look-alike whose pose (after the support prior and edge
+    alignment) turns its face from the camera (the thesis's angle rule, `perception.visibility`) shows
+    no design to tell red from arrow, so whatever the network's class head said, it is
+    `unknown_button`, for the elimination and inspection rules to name, never a silent guess. Parts in
+    `skip` (held) keep their label."""
+    out = list(labels)
+    for i, (label, T) in enumerate(zip(labels, poses_table, strict=True)):
+        look_alike = label in LOOK_ALIKES and T is not None and i not in skip
+        if look_alike and not face_visible(T_cam_table @ T, BUTTONS[label].face_centre):
+            out[i] = UNKNOWN_BUTTON
+    return out
 
 
 def slot_rule(board_world: np.ndarray) -> np.ndarray:
@@ -321,7 +405,10 @@ class PosenetPerception(Perception):
             in_table = table_poses(self.predictor, raw, T_cam_table, skip, aligner)
         else:
             in_table = [np.linalg.solve(T_cam_table, d.T) for d in raw]
-        located = [(d.label, d.score, world_of_table @ T) for d, T in zip(raw, in_table, strict=True)]
+        labels = [d.label for d in raw]
+        if self.prior:
+            labels = read_faces(labels, in_table, T_cam_table, skip)
+        located = [(lb, d.score, world_of_table @ T) for lb, d, T in zip(labels, raw, in_table, strict=True)]
         dets = self._name(located, observation.inventory)
         self.last = {
             "raw": raw,

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from perception.posenet.anchors import decode
+from perception.posenet.checkpoint import load_shipped
 from perception.posenet.data import ClassInfo, to_tensor_layout
 from perception.posenet.engine import engine as make_engine
 from perception.posenet.geometry import Warp, frame_warp, roi_warp
@@ -65,15 +66,12 @@ def decode_outputs(out: dict, anchors, strides, K: torch.Tensor, score_threshold
 class Predictor:
     def __init__(self, checkpoint: str | Path, engine: str = "auto"):
         path = Path(checkpoint)
-        if not path.exists():
-            raise FileNotFoundError(f"posenet checkpoint {path} does not exist")
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        cfg = ckpt["config"]
+        weights, cfg = load_shipped(path)
         self.preset = Preset.from_dict(cfg["preset"])
         self.classes = ClassInfo.from_dict(cfg["classes"])
         self.roi_box = tuple(tuple(v) for v in cfg["roi_box"]) if cfg.get("roi_box") else None
         self.model = PoseNet(self.preset, len(self.classes.names), load_pretrained=False)
-        self.model.load_state_dict({k: v.float() for k, v in ckpt["model"].items()})
+        self.model.load_state_dict(weights)
         self.model.eval()
         self.config = cfg
         self.engine = make_engine(engine, self.model, self.preset.input_hw, path)

@@ -10,7 +10,6 @@ ships and that `eval` and the plugin load (with `weights_only=True`).
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from perception.posenet.checkpoint import atomic_save, load_shipped, save_shipped
 from perception.posenet.data import PoseDataset, class_info, collate, roi_box
 from perception.posenet.loss import posenet_loss
 from perception.posenet.model import PoseNet
@@ -44,12 +44,6 @@ class TrainConfig:
     save_every_s: float = 300.0
     time_budget_s: float | None = None  # stop (resumably) after this much training time
     init: str | None = None  # start from this checkpoint's weights (fresh optimiser): training goes on
-
-
-def _atomic_save(obj, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(obj, tmp)
-    tmp.replace(path)
 
 
 def _device() -> torch.device:
@@ -101,13 +95,6 @@ def plot_curves(history: list[dict], path: Path) -> None:
     tmp.replace(path)
 
 
-def export(state: dict, config: dict, path: Path) -> None:
-    """The shipped form: half-precision weights and the config, nothing else (loads weights_only)."""
-    _atomic_save(
-        {"model": {k: v.half() if v.is_floating_point() else v for k, v in state.items()}, "config": config}, path
-    )
-
-
 def calibrate(path: Path, data: Path, limit: int | None = 200) -> dict:
     """Store in an exported checkpoint how far its predicted tilt can be trusted, measured on the
     validation split (`evaluate.tilt_calibration`): the support prior reads it to choose a resting pose,
@@ -118,7 +105,7 @@ def calibrate(path: Path, data: Path, limit: int | None = 200) -> dict:
     calibration = tilt_calibration(Predictor(path, engine="torch"), data, "val", limit)
     ckpt = torch.load(path, map_location="cpu", weights_only=True)
     ckpt["config"]["tilt_calibration"] = calibration
-    _atomic_save(ckpt, path)
+    atomic_save(ckpt, path)
     return calibration
 
 
@@ -128,15 +115,14 @@ def initial_weights(path: Path, preset_name: str, names) -> dict:
     preset and the classes must be the ones trained now, or the heads would not fit."""
     if not path.exists():
         raise FileNotFoundError(f"--init {path}: no such checkpoint")
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    cfg = ckpt.get("config", {})
+    weights, cfg = load_shipped(path)
     had = cfg.get("preset", {}).get("name")
     if had != preset_name:
         raise ValueError(f"--init {path}: trained with preset {had!r}, this run uses {preset_name!r}")
     had_names = list(cfg.get("classes", {}).get("names", []))
     if had_names != list(names):
         raise ValueError(f"--init {path}: classes {had_names} differ from the data's {list(names)}")
-    return {k: v.float() if v.is_floating_point() else v for k, v in ckpt["model"].items()}
+    return weights
 
 
 def train(cfg: TrainConfig, out: Path, log=print) -> dict:
@@ -177,7 +163,7 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
         log(f"resuming {out}: epoch {state['epoch'] + 1}, batch {state['batch']}")
 
     def save(path: Path) -> None:
-        _atomic_save(
+        atomic_save(
             {
                 "model": model.state_dict(),
                 "optimizer": opt.state_dict(),
@@ -257,7 +243,7 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
             # calibrated before it takes model.pt's place, so a run killed in between leaves no model.pt
             # without its calibration (a resumed run exports again only on the next better epoch)
             fresh = out / ".model.uncalibrated.pt"
-            export(model.state_dict(), model_config | {"epoch": epoch + 1, "val_loss": val}, fresh)
+            save_shipped(model.state_dict(), model_config | {"epoch": epoch + 1, "val_loss": val}, fresh)
             calibrate(fresh, Path(cfg.data), limit=cfg.val_images)
             fresh.replace(out / "model.pt")
         save(out / f"epoch_{epoch + 1:03d}.pt")

@@ -1,0 +1,100 @@
+"""How a button rests, told from the image when the network's tilt cannot: edge verification of every
+resting hypothesis, and a look-alike whose face the camera cannot see named `unknown_button`."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.cell import Cell
+from app.scene import Placement, SceneSpec
+from domains import pose as P
+from domains.buttons.catalogue import BUTTONS
+from perception.posenet.data import hull_vertices
+from perception.posenet.geometry import project
+from perception.posenet.plugin import prior_poses, read_faces, rest_choice
+from perception.refine import EdgeAligner, body_outline
+from perception.visibility import face_visible
+
+SPOTS = {"red_button": (0.40, 0.10), "arrow_button": (0.48, -0.12), "safety_button": (0.52, 0.08)}
+
+
+def _towards_camera(cell, xy) -> float:
+    camera = cell.camera_pose[:3, 3]
+    return float(np.arctan2(camera[1] - xy[1], camera[0] - xy[0]))
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """Red lying with its face turned from the camera, arrow lying with its face towards it, safety
+    standing: the tilt rule stands all three up. The lying ones lie across the line of sight (57 deg
+    off it): one lying straight along it shows nearly the outline of a standing one, and the image
+    cannot tell them apart (measured: 1.80 px standing vs 2.03 lying for the true lying pose)."""
+    with Cell(SceneSpec(seed=0, placements=())) as probe:
+        away = _towards_camera(probe, SPOTS["red_button"]) + np.pi - 1.0
+        towards = _towards_camera(probe, SPOTS["arrow_button"]) + 1.0
+    placements = (
+        Placement("red_button", SPOTS["red_button"], away, "side"),
+        Placement("arrow_button", SPOTS["arrow_button"], towards, "side"),
+        Placement("safety_button", SPOTS["safety_button"], 0.3, "upright"),
+    )
+    with Cell(SceneSpec(seed=0, placements=placements)) as cell:
+        k = cell.scene.camera.intrinsics
+        T_cam_table = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
+        to_table = np.linalg.inv(cell.marker_pose())
+        truth = {name: to_table @ cell.pose(name) for name in SPOTS}
+        yield cell.render().rgb, k.K, T_cam_table, truth
+
+
+def _network_like(truth: np.ndarray, k: int) -> np.ndarray:
+    """What this network gives for any button: the centre a few mm off, standing, any yaw."""
+    return P.make(truth[:3, 3] + [0.003 * (-1) ** k, 0.002, 0.004], P.rot_z(0.7 * k))
+
+
+def test_edges_lay_down_the_lying_buttons_the_tilt_rule_stands_up(scene):
+    image, K, T_cam_table, truth = scene
+    names = list(SPOTS)
+    guesses = [_network_like(truth[n], k) for k, n in enumerate(names)]
+    boxes = []
+    for n in names:  # the network's 2D box, as it was trained: the projected hull of the true pose
+        px = project(K, T_cam_table @ truth[n], hull_vertices(n))
+        boxes.append([*px.min(0), *px.max(0)])
+    T_table_cam = np.linalg.inv(T_cam_table)
+    rule_only = prior_poses(names, [0.9] * 3, guesses, T_table_cam)
+    assert all(T[2, 2] > 0.99 for T in rule_only)  # without the image every one is stood up
+    aligner = EdgeAligner(image, K, T_cam_table)
+    found = prior_poses(names, [0.9] * 3, guesses, T_table_cam, aligner=aligner, boxes=boxes)
+    for name, T in zip(names, found, strict=True):
+        true_tilt, tilt = (np.degrees(np.arccos(np.clip(X[2, 2], -1, 1))) for X in (truth[name], T))
+        assert abs(tilt - true_tilt) < 3.0, (name, tilt, true_tilt)
+        assert np.linalg.norm(T[:3, 3] - truth[name][:3, 3]) < 0.003, name
+        seen = [face_visible(T_cam_table @ X, BUTTONS[name].face_centre) for X in (truth[name], T)]
+        assert seen[0] == seen[1], name  # the lying ones turned head to the right end
+    verified = [e for e in aligner.log if "rests_px" in e]
+    assert {e["label"]: e["chosen"] for e in verified} == {
+        "red_button": "side",
+        "arrow_button": "side",
+        "safety_button": "upright",
+    }
+    # the look-alike whose face is turned away cannot have been read: unknown, whatever the class head said
+    labels = read_faces(names, found, T_cam_table)
+    assert labels == ["unknown_button", "arrow_button", "safety_button"]
+    assert read_faces(names, found, T_cam_table, skip=(0,))[0] == "red_button"  # a held part keeps its name
+
+
+def test_the_rule_stands_unless_a_hypothesis_wins_by_the_margin():
+    costs = {"upright": 2.0, "side": 1.5}
+    assert rest_choice(costs, None, "upright", margin_px=0.65) == "upright"
+    assert rest_choice(costs, None, "upright", margin_px=0.4) == "side"
+    # a box that the lying hull fills far better tips it
+    assert rest_choice(costs, {"upright": 0.3, "side": 0.7}, "upright", margin_px=0.65) == "side"
+
+
+def test_a_lying_body_shows_its_stem_and_a_standing_one_its_face_rim():
+    camera = np.array([0.0, 0.0, 0.7])
+    standing = body_outline("red_button", P.make((0.0, 0.0, 0.016)), camera)
+    face_z = BUTTONS["red_button"].height / 2
+    assert np.sum(np.isclose(standing[:, 2], face_z)) == 32  # the whole face rim, seen from above
+    lying = body_outline("red_button", P.make((0.1, 0.0, 0.014), P.rot_x(np.pi / 2)), camera)
+    stem = BUTTONS["red_button"].stem
+    assert np.any(np.isclose(np.hypot(lying[:, 0], lying[:, 1]), stem.radius) & (lying[:, 2] < stem.z))

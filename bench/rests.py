@@ -7,7 +7,10 @@ Usage: python bench/rests.py --data DIR [--split val] [--scenes 400] [--workers 
 `--scenes` images of the split (val to choose the margin, test to report it). For each button the
 verification weighed, its true resting state (seated, upright or side, from the true pose) beside the
 rule's choice and every hypothesis's mean edge distance; per margin the share chosen right and the
-confusion. Writes `bench/results/rests_SPLIT.json`. About 4 minutes for 400 images on two cores.
+confusion; and for the buttons lying down, how often the chosen pose shows the face exactly when the
+true pose does (what the face rule, `read_faces`, acts on). Writes `bench/results/rests_SPLIT.json`
+and `rests_SPLIT_example.png` (the first image where a lying button was laid down right).
+About 2 minutes for 400 images with two workers on two cores.
 """
 
 from __future__ import annotations
@@ -87,8 +90,53 @@ class Work:
             near = [x for x in near if x[0] < MATCH_M]
             if near:
                 _, name, T = min(near, key=lambda x: x[0])
-                entries.append({**e, "truth_label": name, "truth": true_rest(name, T), "face": faces(name, T, e)})
+                seen = faces(name, T, e)
+                entries.append({**e, "truth_label": name, "truth": true_rest(name, T), "face": seen})
         return {"seed": i, "entries": entries}
+
+
+def picture(data: Path, split: str, checkpoint: str, index: int, path: Path) -> None:
+    """One image where the verification laid a button down: the prior's poses beside the acting ones
+    (verified, face read), true boxes in green, cropped to the parts, upscaled 2x."""
+    import cv2
+
+    from perception.posenet.data import class_info, read_split
+    from perception.posenet.plugin import read_faces, table_poses
+    from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
+    from perception.refine import EdgeAligner
+
+    predictor = Predictor(checkpoint)
+    f = read_split(data, split, class_info(data))[index]
+    rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    dets, _ = predictor.predict(rgb, f.K, f.T_cam_table)
+    dets = [d for d in dets if d.score >= predictor.preset.score_threshold]
+    names = list(predictor.classes.names)
+    sizes = model_sizes(names)
+    truth = [(names[g.cls], np.r_[np.c_[g.R, g.t], [[0, 0, 0, 1]]]) for g in f.instances]
+    rule = table_poses(predictor, dets, f.T_cam_table)
+    acting = table_poses(predictor, dets, f.T_cam_table, aligner=EdgeAligner(rgb, f.K, f.T_cam_table))
+    labels, acting = read_faces([d.label for d in dets], acting, f.T_cam_table, image=rgb, K=f.K)
+    panels = []
+    views = (
+        ("network + support prior", [d.label for d in dets], rule),
+        ("+ edges, rests verified, faces read", labels, acting),
+    )
+    for title, lbs, poses in views:
+        shown = [
+            PoseDetection(lb, d.score, d.box, (f.T_cam_table @ T)[:3, :3], (f.T_cam_table @ T)[:3, 3])
+            for lb, d, T in zip(lbs, dets, poses, strict=True)
+        ]
+        img = draw_detections(rgb, f.K, shown, sizes, truth=truth)
+        boxes = np.array([d.box for d in dets])
+        x0, y0 = np.maximum(boxes[:, :2].min(0) - 30, 0).astype(int)
+        x1, y1 = np.minimum(boxes[:, 2:].max(0) + 30, [rgb.shape[1], rgb.shape[0]]).astype(int)
+        crop = cv2.resize(img[y0:y1, x0:x1], None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+        cv2.putText(crop, title, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 255, 255), 2, cv2.LINE_AA)
+        panels.append(crop)
+    out = cv2.cvtColor(np.hstack(panels), cv2.COLOR_RGB2BGR)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    cv2.imwrite(str(tmp), out)
+    tmp.replace(path)
 
 
 def main() -> None:
@@ -120,8 +168,13 @@ def main() -> None:
         key = "rule only" if m == float("inf") else f"{m:g}"
         sweep[key] = {"right": right, "share": right / max(1, len(entries)), "confusion": confusion}
         print(f"margin {key:>9}: {right}/{len(entries)} right  {confusion}")
+    # the face rule's input: whether the chosen pose shows the face where the true pose does
+    face = [e["face"] for e in entries if e["truth"] == "side"]
+    agree = sum(a == b for a, b in face)
+    print(f"lying buttons: face seen at the chosen pose as at the true one in {agree}/{len(face)}")
     result = {
         "benchmark": "rests",
+        "face_agreement_lying": {"agree": agree, "of": len(face)},
         "N_images": len(recs),
         "N_buttons": len(entries),
         "truth_counts": {t: sum(e["truth"] == t for e in entries) for t in truths},
@@ -137,6 +190,11 @@ def main() -> None:
             "workers": args.workers,
         },
     }
+    laid = [r["seed"] for r in recs if any(e["chosen"] == "side" and e["truth"] == "side" for e in r["entries"])]
+    if laid:
+        png = args.out / f"{name}_example.png"
+        picture(args.data, args.split, checkpoint, laid[0], png)
+        result["picture"] = str(png)
     write_json(args.out / f"{name}.json", result)
     print(f"wrote {args.out / (name + '.json')}")
 

@@ -101,7 +101,7 @@ def button_mesh(spec: ButtonSpec) -> trimesh.Trimesh:
     return trimesh.util.concatenate([body, prism])
 
 
-def _button_texture(spec: ButtonSpec) -> np.ndarray:
+def button_texture(spec: ButtonSpec) -> np.ndarray:
     """Square texture: body colour everywhere, the face design inside the inscribed circle."""
     n = TEXTURE_PX
     body = tuple(int(255 * c) for c in spec.body_rgba[2::-1])  # BGR
@@ -288,7 +288,7 @@ def button_files(spec: ButtonSpec) -> tuple[Path, Path]:
     obj = cache_dir() / f"{spec.name}_{key}.obj"
     png = cache_dir() / f"{spec.name}_{key}.png"
     if not png.exists():
-        _atomic_write_image(png, _button_texture(spec))
+        _atomic_write_image(png, button_texture(spec))
     if not obj.exists():
         v, f, uv = _face_uvs(spec, button_mesh(spec))
         write_obj(obj, v, f, uv)

@@ -112,35 +112,42 @@ def body_outline(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray:
     generators, and each rim point where a surface beside it faces the camera (an exposed end cap seen
     from its side, or the part's own side). Unlike `_button_points` (the head of a standing button) it
     holds the stem too, whose outline tells a lying button's head end from its foot. Self-occlusion is
-    not modelled: a rim hidden behind the head costs a bounded amount, the same for every hypothesis."""
-    spec = BUTTONS[name]
+    not modelled: a rim hidden behind the head costs a bounded amount, the same for every hypothesis.
+    Vectorised over the rims (`_rims`): the lying search asks for twelve outlines a button."""
+    rims, rim_end, rim_sign, rim_exposed, parts = _rims(name)
     eye = pose[:3, :3].T @ (camera - pose[:3, 3])  # the camera in the button frame
-    parts = spec.parts
-    out = []
-    for k, c in enumerate(parts):
-        for end, sign in ((c.z - c.length / 2, -1.0), (c.z + c.length / 2, 1.0)):
-            nxt = k + int(sign)
-            covered = 0 <= nxt < len(parts) and parts[nxt].radius >= c.radius
-            cap_seen = not covered and sign * (eye[2] - end) > 0
-            rim = _ring(c.radius, end)
-            side_seen = np.einsum("ij,ij->i", rim * [1.0, 1.0, 0.0], eye - rim) > 0
-            out.append(rim if cap_seen else rim[side_seen])
-        reach = float(np.hypot(eye[0], eye[1]))
-        if reach > c.radius:
-            towards, spread = np.arctan2(eye[1], eye[0]), np.arccos(c.radius / reach)
-            heights = np.linspace(c.z - c.length / 2, c.z + c.length / 2, _steps(c.length))
+    cap_seen = rim_exposed & (rim_sign * (eye[2] - rim_end) > 0)
+    side_seen = np.einsum("ij,ij->i", rims * [1.0, 1.0, 0.0], eye - rims) > 0
+    out = [rims[cap_seen | side_seen]]
+    reach = float(np.hypot(eye[0], eye[1]))
+    towards = np.arctan2(eye[1], eye[0])
+    for radius, heights in parts:
+        if reach > radius:
+            spread = np.arccos(radius / reach)
             for angle in (towards + spread, towards - spread):
                 line = np.empty((len(heights), 3))
-                line[:, 0], line[:, 1], line[:, 2] = c.radius * np.cos(angle), c.radius * np.sin(angle), heights
+                line[:, 0], line[:, 1], line[:, 2] = radius * np.cos(angle), radius * np.sin(angle), heights
                 out.append(line)
     return np.vstack(out)
 
 
 @cache
-def _ring(radius: float, z: float) -> np.ndarray:
-    ring = _circle(radius, z, 32)
-    ring.setflags(write=False)
-    return ring
+def _rims(name: str):
+    """Every rim of a button's parts as points (button frame), and per point its end's height, the
+    side its cap faces (-1 down, +1 up) and whether that cap is exposed (no wider part on it); with
+    each part's (radius, generator heights)."""
+    parts = BUTTONS[name].parts
+    pts, ends, signs, exposed = [], [], [], []
+    for k, c in enumerate(parts):
+        for end, sign in ((c.z - c.length / 2, -1.0), (c.z + c.length / 2, 1.0)):
+            nxt = k + int(sign)
+            covered = 0 <= nxt < len(parts) and parts[nxt].radius >= c.radius
+            pts.append(_circle(c.radius, end, 32))
+            ends += [end] * 32
+            signs += [sign] * 32
+            exposed += [not covered] * 32
+    gens = tuple((c.radius, np.linspace(c.z - c.length / 2, c.z + c.length / 2, _steps(c.length))) for c in parts)
+    return np.vstack(pts), np.array(ends), np.array(signs), np.array(exposed), gens
 
 
 def _steps(length: float) -> int:

@@ -77,9 +77,9 @@ def test_edges_lay_down_the_lying_buttons_the_tilt_rule_stands_up(scene):
         "safety_button": "upright",
     }
     # the look-alike whose face is turned away cannot have been read: unknown, whatever the class head said
-    labels = read_faces(names, found, T_cam_table)
+    labels, _ = read_faces(names, found, T_cam_table)
     assert labels == ["unknown_button", "arrow_button", "safety_button"]
-    assert read_faces(names, found, T_cam_table, skip=(0,))[0] == "red_button"  # a held part keeps its name
+    assert read_faces(names, found, T_cam_table, skip=(0,))[0][0] == "red_button"  # a held part keeps its name
 
 
 def test_the_rule_stands_unless_a_hypothesis_wins_by_the_margin():

@@ -204,8 +204,8 @@ def score_image(
         prior = [f.T_cam_table @ T for T in table_poses(predictor, dets, f.T_cam_table)]
         aligner = EdgeAligner(f.rgb, f.K, f.T_cam_table)
         in_table = table_poses(predictor, dets, f.T_cam_table, aligner=aligner)
+        acted, in_table = read_faces(labels, in_table, f.T_cam_table, image=f.rgb, K=f.K)
         edges = [f.T_cam_table @ T for T in in_table]
-        acted = read_faces(labels, in_table, f.T_cam_table)
     else:
         prior = edges = [d.T for d in dets]
     elapsed = time.perf_counter() - t0

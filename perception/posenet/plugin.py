@@ -264,18 +264,36 @@ def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tupl
     )
 
 
-def read_faces(labels: list[str], poses_table: list, T_cam_table: np.ndarray, skip: tuple[int, ...] = ()) -> list[str]:
-    """The labels a robot may act on: a look-alike whose pose (after the support prior and edge
-    alignment) turns its face from the camera (the thesis's angle rule, `perception.visibility`) shows
-    no design to tell red from arrow, so whatever the network's class head said, it is
-    `unknown_button`, for the elimination and inspection rules to name, never a silent guess. Parts in
-    `skip` (held) keep their label."""
-    out = list(labels)
+def read_faces(
+    labels: list[str],
+    poses_table: list,
+    T_cam_table: np.ndarray,
+    skip: tuple[int, ...] = (),
+    image: np.ndarray | None = None,
+    K: np.ndarray | None = None,
+) -> tuple[list[str], list]:
+    """The labels (and poses) a robot may act on, from each look-alike's face at its pose after the
+    support prior and edge alignment. A face turned from the camera (the thesis's angle rule,
+    `perception.visibility`) shows no design, so whatever the network's class head said the part is
+    `unknown_button`, for the elimination and inspection rules to name, never a silent guess. A face in
+    view, given the `image` and its `K`, is read (`perception.faces`): a confident reading names the
+    design and turns the pose about the button's axis to match it (the arrow's heading, which no
+    outline shows); an unsure one leaves the network's label. Parts in `skip` (held) keep theirs."""
+    from perception.faces import read_face
+
+    out, poses = list(labels), list(poses_table)
     for i, (label, T) in enumerate(zip(labels, poses_table, strict=True)):
-        look_alike = label in LOOK_ALIKES and T is not None and i not in skip
-        if look_alike and not face_visible(T_cam_table @ T, BUTTONS[label].face_centre):
+        if label not in (*LOOK_ALIKES, UNKNOWN_BUTTON) or T is None or i in skip:
+            continue
+        T_cam_obj = T_cam_table @ T
+        if not face_visible(T_cam_obj, BUTTONS[LOOK_ALIKES[0]].face_centre):
             out[i] = UNKNOWN_BUTTON
-    return out
+            continue
+        reading = read_face(image, K, T_cam_obj, LOOK_ALIKES) if image is not None else None
+        if reading is not None and reading.confident():
+            out[i] = reading.design
+            poses[i] = T @ P.make(rotation=P.rot_z(reading.turn))
+    return out, poses
 
 
 def slot_rule(board_world: np.ndarray) -> np.ndarray:
@@ -407,7 +425,7 @@ class PosenetPerception(Perception):
             in_table = [np.linalg.solve(T_cam_table, d.T) for d in raw]
         labels = [d.label for d in raw]
         if self.prior:
-            labels = read_faces(labels, in_table, T_cam_table, skip)
+            labels, in_table = read_faces(labels, in_table, T_cam_table, skip, image, K)
         located = [(lb, d.score, world_of_table @ T) for lb, d, T in zip(labels, raw, in_table, strict=True)]
         dets = self._name(located, observation.inventory)
         self.last = {

@@ -1,0 +1,118 @@
+"""Reading a look-alike's face: which design is printed on it, and which way it points.
+
+The red and arrow buttons share one body; only the design on the face tells them apart, and the
+arrow's design alone fixes its turn about its own axis (a body of revolution has none). Once a
+button's pose is known to a millimetre (support prior, edge alignment), the face is a known ellipse in
+the image: sampled on a polar grid there and compared with each catalogue design sampled on the same
+grid at every turn, it gives the design and the turn. The comparison fits the observed samples as
+a * design + b per candidate (one gain and offset for all channels: lighting scales and lifts a face,
+it does not recolour it), so a uniform red face fits the red design and not the arrow's pattern, and
+a black face with a white arrow fits the arrow's pattern at one turn only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import cv2
+import numpy as np
+
+from domains.buttons.catalogue import BUTTONS
+from domains.meshes import TEXTURE_PX, button_texture
+
+TURNS = 72  # samples around the face: 5 degrees apart, the turn's resolution
+RADII = (0.2, 0.4, 0.6, 0.8)  # of the face's radius: inside the rim, which blends into the body
+MIN_FACE_PX = 12.0  # a face narrower than this in the image shows no readable design
+
+
+@dataclass(frozen=True)
+class FaceReading:
+    design: str  # the catalogue look-alike whose design fits best
+    turn: float  # radians about the button's own z: its pose turned by this shows the design aligned
+    residuals: dict  # per look-alike, the RMS misfit of its best turn, in the image's 0-1 units
+    contrast: float  # the second-best misfit over the best: 1 means the face says nothing
+
+    def confident(self, ratio: float = 1.5) -> bool:
+        return self.contrast >= ratio
+
+
+def _grid(radius: float, z: float) -> np.ndarray:
+    """Polar sample points on the face (button frame), (len(RADII), TURNS, 3)."""
+    theta = np.arange(TURNS) * 2 * np.pi / TURNS
+    r = np.asarray(RADII)[:, None] * radius
+    return np.stack([r * np.cos(theta), r * np.sin(theta), np.full((len(RADII), TURNS), z)], axis=-1)
+
+
+@cache
+def design_samples(name: str) -> np.ndarray:
+    """The design of look-alike `name` on the polar grid, RGB 0-1, (len(RADII), TURNS, 3): where the
+    texture's UV mapping puts each grid point (`domains.meshes`: u, v = 0.5 + 0.5 x / r, 0.5 + 0.5 y / r
+    on the face, v counted from the image's bottom row, as the renderer reads it)."""
+    spec = BUTTONS[name]
+    tex = cv2.cvtColor(button_texture(spec), cv2.COLOR_BGR2RGB).astype(np.float32) / 255.0
+    g = _grid(1.0, 0.0)
+    shrink = 1 - 4 / TEXTURE_PX
+    u = (0.5 + 0.5 * g[..., 0] * shrink) * TEXTURE_PX - 0.5
+    v = (1.0 - (0.5 + 0.5 * g[..., 1] * shrink)) * TEXTURE_PX - 0.5
+    out = cv2.remap(tex, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR)
+    out.setflags(write=False)
+    return out
+
+
+def face_samples(image_rgb: np.ndarray, K: np.ndarray, T_cam_obj: np.ndarray, name: str) -> np.ndarray | None:
+    """The image on the face's polar grid (RGB 0-1), or None when the face is too small in the image
+    or leaves it."""
+    spec = BUTTONS[name]
+    pts = _grid(spec.head.radius, spec.height / 2).reshape(-1, 3)
+    cam = pts @ T_cam_obj[:3, :3].T + T_cam_obj[:3, 3]
+    if np.any(cam[:, 2] <= 1e-3):
+        return None
+    px = cam[:, :2] / cam[:, 2:] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    h, w = image_rgb.shape[:2]
+    if np.any(px < 0) or np.any(px[:, 0] > w - 1) or np.any(px[:, 1] > h - 1):
+        return None
+    if np.ptp(px[:, 0]) / max(RADII) < MIN_FACE_PX and np.ptp(px[:, 1]) / max(RADII) < MIN_FACE_PX:
+        return None
+    grid = px.reshape(len(RADII), TURNS, 2).astype(np.float32)
+    sampled = cv2.remap(image_rgb, grid[..., 0], grid[..., 1], cv2.INTER_LINEAR)
+    return sampled.astype(np.float32) / 255.0
+
+
+@cache
+def _turned(name: str) -> np.ndarray:
+    """The design at every turn, flattened: (TURNS, samples); row k reads it k samples further round."""
+    d = design_samples(name)
+    rows = np.stack([np.roll(d, -k, axis=1).ravel() for k in range(TURNS)])
+    rows.setflags(write=False)
+    return rows
+
+
+def _misfit(observed: np.ndarray, name: str) -> np.ndarray:
+    """RMS residual of observed ~ a * design + b at every turn of the design, (TURNS,), in closed form:
+    a turn permutes the design's samples, so its mean and variance are the same at every turn and only
+    the covariance with the observation changes."""
+    o = observed.ravel().astype(np.float64)
+    D = _turned(name)
+    md, vd = float(D[0].mean()), float(D[0].var())
+    mo, vo = float(o.mean()), float(o.var())
+    if vd < 1e-12:
+        return np.full(TURNS, np.sqrt(vo))
+    cov = np.clip(D @ o / o.size - md * mo, 0.0, None)  # a > 0: a design's negative is not the design
+    return np.sqrt(np.clip(vo - cov**2 / vd, 0.0, None))
+
+
+def read_face(image_rgb: np.ndarray, K: np.ndarray, T_cam_obj: np.ndarray, candidates: tuple[str, ...]):
+    """The face of a look-alike at pose `T_cam_obj` read against `candidates` (catalogue look-alikes),
+    or None when it cannot be sampled."""
+    observed = face_samples(image_rgb, K, T_cam_obj, candidates[0])
+    if observed is None:
+        return None
+    fits = {name: _misfit(observed, name) for name in candidates}
+    best = {name: int(np.argmin(f)) for name, f in fits.items()}
+    residuals = {name: float(fits[name][best[name]]) for name in candidates}
+    order = sorted(residuals, key=residuals.get)
+    contrast = residuals[order[1]] / max(residuals[order[0]], 1e-6) if len(order) > 1 else float("inf")
+    # the design read k samples further round matches: the button is turned by -k steps from its pose
+    turn = -best[order[0]] * 2 * np.pi / TURNS
+    return FaceReading(order[0], float(turn), residuals, float(contrast))

@@ -1,0 +1,58 @@
+"""Reading a look-alike's face: the design on it names red from arrow, and the arrow's turn."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.cell import Cell
+from app.scene import Placement, SceneSpec
+from domains import pose as P
+from domains.buttons.catalogue import LOOK_ALIKES
+from perception.faces import read_face
+from perception.metrics import add
+from perception.posenet.plugin import read_faces
+
+
+@pytest.fixture(scope="module")
+def faces():
+    placements = (
+        Placement("red_button", (0.40, 0.10), 0.3, "upright"),
+        Placement("arrow_button", (0.48, -0.12), 2.0, "upright"),
+    )
+    with Cell(SceneSpec(seed=0, placements=placements)) as cell:
+        k = cell.scene.camera.intrinsics
+        T_cam_table = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
+        to_table = np.linalg.inv(cell.marker_pose())
+        yield cell.render().rgb, k.K, T_cam_table, {n: to_table @ cell.pose(n) for n in LOOK_ALIKES}
+
+
+@pytest.mark.parametrize("off", [0.9, -2.2])
+def test_the_design_names_the_button_and_the_arrow_gives_its_turn(faces, off):
+    """From a pose right but for its turn about the button's axis (what edges and the prior leave)."""
+    image, K, T_cam_table, truth = faces
+    for name in LOOK_ALIKES:
+        unturned = T_cam_table @ truth[name] @ P.make(rotation=P.rot_z(-off))
+        reading = read_face(image, K, unturned, LOOK_ALIKES)
+        assert reading.design == name and reading.confident(), reading
+        if name == "arrow_button":
+            error = (reading.turn - off + np.pi) % (2 * np.pi) - np.pi
+            assert abs(np.degrees(error)) <= 5.0, np.degrees(error)  # the 72-sample grid: 5 degrees
+
+
+def test_the_plugin_acts_on_the_face_not_on_a_wrong_class_head(faces):
+    """The network swapped the two and has no heading for the arrow: the faces put both right, and the
+    arrow's ADD (its asymmetric design counted) falls from centimetres to about a millimetre."""
+    image, K, T_cam_table, truth = faces
+    swapped = ["arrow_button", "red_button"]  # at the red's pose, then at the arrow's
+    guesses = [truth[n] @ P.make(rotation=P.rot_z(1.3)) for n in LOOK_ALIKES]
+    labels, poses = read_faces(swapped, guesses, T_cam_table, image=image, K=K)
+    assert labels == list(LOOK_ALIKES)
+    points = np.random.default_rng(0).uniform(-0.014, 0.014, (300, 3))
+    before, after = (
+        add(points, T[:3, :3], T[:3, 3], truth["arrow_button"][:3, :3], truth["arrow_button"][:3, 3])
+        for T in (guesses[1], poses[1])
+    )
+    assert before > 0.01 and after < 0.002, (before, after)
+    # without the image the network's labels stand (nothing to read the face from)
+    assert read_faces(swapped, guesses, T_cam_table)[0] == swapped

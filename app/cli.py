@@ -456,8 +456,13 @@ def cmd_eval(args) -> int:
     def num(v, fmt: str, scale: float = 1.0) -> str:
         return "-" if v is None else format(v * scale, fmt)
 
-    for key in ("raw", "prior"):
-        print(f"{key} poses" + (" (support prior: table plane from the marker)" if key == "prior" else " (network)"))
+    what = {
+        "raw": " (network)",
+        "prior": " (support prior: table plane from the marker)",
+        "edges": " (prior, edge alignment, rests verified, faces read: what the plugin acts on)",
+    }
+    for key in ("raw", "prior", "edges"):
+        print(f"{key} poses{what[key]}")
         rows = metrics[key]
         for name, m in [*rows["per_class"].items(), ("average", rows["average"] | {"n": metrics["images"]})]:
             print(

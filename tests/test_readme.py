@@ -104,6 +104,7 @@ PRODUCES = {
     "--out data/render4k": "data/render4k/preview.png",
     "--out runs/cell_lite ": "runs/cell_lite/model.pt",
     "--out runs/cell_lite_more": "runs/cell_lite_more/model.pt",
+    "--out runs/cell_lite_14": "runs/cell_lite_14/model.pt",
     "--out runs/cell_lite/eval": "runs/cell_lite/eval/metrics.json",
     "--out runs/cell_lite/semantics": "runs/cell_lite/semantics/semantics.json",
     "perceive photo.jpg": "perceived/overlay.png",

@@ -6,7 +6,7 @@ asymmetric ones. Three pose variants side by side: the network's raw poses, afte
 (the table from the marker), and after prior, edge alignment and resting-pose verification (what the
 plugin acts on; scored with the labels it acts on, where a look-alike whose pose hides its face is
 `unknown_button`, so that variant's AP is its own). Writes `metrics.json`, a BOP19 `results.csv` (prior poses) and
-overlay images with predicted (red) and true (green) 3D boxes.
+overlay images with the acting poses and labels (red) and the true (green) 3D boxes.
 """
 
 from __future__ import annotations
@@ -155,9 +155,9 @@ def evaluate_images(
         times.append(scored["network_s"])
         if n_img < overlays:
             truth = [(names[g.cls], _T(g.R, g.t)) for g in f.instances]
-            shown = [  # what the robot would act on: above the preset's own threshold
-                PoseDetection(d.label, d.score, d.box, T[:3, :3], T[:3, 3])
-                for d, T in zip(scored["detections"], scored["prior"], strict=True)
+            shown = [  # what the robot would act on: above the preset's own threshold, acting poses and labels
+                PoseDetection(label, d.score, d.box, T[:3, :3], T[:3, 3])
+                for d, label, T in zip(scored["detections"], scored["acted"], scored["acting"], strict=True)
                 if d.score >= predictor.preset.score_threshold
             ]
             img = draw_detections(f.rgb, f.K, shown, sizes, truth=truth)
@@ -220,6 +220,8 @@ def score_image(
     return {
         "rows": rows,
         "rows_edges": rows_edges,
+        "acted": acted,
+        "acting": edges,
         "csv": csv,
         "detections": dets,
         "prior": prior,

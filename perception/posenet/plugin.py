@@ -218,8 +218,8 @@ def verify_rest(
     (seated in the slot its ray passes, each catalogue resting pose on the table outside the boards) is
     moved onto the body's edges and scored by `rest_choice` (with the network's 2D `box`, when given).
     Returns the winner's pose, or None when the rule's choice stands (the caller then aligns it as
-    before). The network rates tilt this poorly: its calibration reads upright buttons at 29 +- 29
-    degrees and lying ones at 34 +- 31, so without the image a lying button is stood up."""
+    before). The network rates tilt this poorly: the shipped one's calibration reads upright buttons at
+    29 +- 37 degrees and lying ones at 31 +- 36, so without the image a lying button is stood up."""
     candidates = {}
     if seat is not None:
         candidates["seated"] = seat

@@ -217,9 +217,10 @@ def verify_rest(
     """The image's say on how a button rests, where the network's tilt has little: every hypothesis
     (seated in the slot its ray passes, each catalogue resting pose on the table outside the boards) is
     moved onto the body's edges and scored by `rest_choice` (with the network's 2D `box`, when given).
-    Returns the winner's pose, or None when the rule's choice stands (the caller then aligns it as
-    before). The network rates tilt this poorly: the shipped one's calibration reads upright buttons at
-    29 +- 37 degrees and lying ones at 31 +- 36, so without the image a lying button is stood up."""
+    Returns the winner's fitted pose, or None when the rule's choice stands (and is not an upright
+    look-alike): the caller then aligns it as before. The network rates tilt this poorly: the shipped
+    one's calibration reads upright buttons at 29 +- 37 degrees and lying ones at 31 +- 36, so without
+    the image a lying button is stood up."""
     candidates = {}
     if seat is not None:
         candidates["seated"] = seat
@@ -244,7 +245,13 @@ def verify_rest(
             "pose": fits[chosen][0].tolist(),
         }
     )
-    return None if chosen == rule else fits[chosen][0]
+    if chosen == rule and not (chosen == "upright" and _spec(label).name in LOOK_ALIKES):
+        return None
+    # an upright look-alike ends on its whole body's fit, not on the head-outline alignment alone, which
+    # from some starting points slides 6-10 mm onto the black arrow head's lower outline (the body fit of
+    # the same detections: 0.1-0.5 mm, insert_one seed 34, three seeds 13 and 70); the safety button's
+    # wide head outline does better than its body's (AR ADD-S 97.3 against 95.8 %), so it keeps it
+    return fits[chosen][0]
 
 
 def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tuple[int, ...] = (), aligner=None) -> list:

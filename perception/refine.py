@@ -48,8 +48,7 @@ def edge_field(image_rgb: np.ndarray) -> np.ndarray:
 
 
 def _segment(a, b) -> np.ndarray:
-    n = max(2, int(np.ceil(np.linalg.norm(np.subtract(b, a)) / SAMPLE_M)) + 1)
-    return np.linspace(a, b, n)
+    return np.linspace(a, b, _steps(float(np.linalg.norm(np.subtract(b, a)))))
 
 
 def _circle(radius: float, z: float, n: int = 48) -> np.ndarray:
@@ -234,6 +233,11 @@ def _search(points, pose, T_cam_table, K, padded, hw, stages) -> tuple[np.ndarra
     return best, start, cost_at(best)
 
 
+def _body(label: str) -> str:
+    """The catalogue body a label is drawn with: an unknown look-alike has the body they share."""
+    return LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label
+
+
 def _with_rotation(pose: np.ndarray, R: np.ndarray) -> np.ndarray:
     out = pose.copy()
     out[:3, :3] = R
@@ -256,51 +260,35 @@ class EdgeAligner:
         """A board lying flat, turned and slid onto its edges."""
         if label not in BOARDS or pose[2, 2] < 0.99:
             return pose
-        points = _board_points(label, pose, self.camera)
-        return self._note(
-            label, pose, *_search(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape, BOARD_STAGES)
-        )
+        return self._note(label, pose, *self._search(_board_points(label, pose, self.camera), pose, BOARD_STAGES))
 
     def button(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A button standing on the table, slid onto its face rim."""
-        model = LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label  # the look-alikes share one body
+        model = _body(label)
         if model not in BUTTONS or pose[2, 2] < 0.99:
             return pose
-        found = _search(
-            _button_points(model, pose, self.camera),
-            pose,
-            self.T_cam_table,
-            self.K,
-            self.padded,
-            self.field.shape,
-            BUTTON_STAGES,
-        )
-        return self._note(label, pose, *found)
+        return self._note(label, pose, *self._search(_button_points(model, pose, self.camera), pose, BUTTON_STAGES))
 
     def fit(self, label: str, name: str, pose: np.ndarray) -> tuple[np.ndarray, float]:
         """One resting hypothesis of a button (table frame) moved onto its body's edges: (pose, mean
         edge distance in px). `name` "seated" is held near its slot; a lying pose searches the whole
         turn coarsely from twelve starts, each with the outline that start shows the camera (which rims
         face the camera changes as a lying button turns), and refines the best."""
-        model = LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label
+        model = _body(label)
 
         def search(start: np.ndarray, stages) -> tuple[np.ndarray, float]:
-            found = _search(
-                body_outline(model, start, self.camera),
-                start,
-                self.T_cam_table,
-                self.K,
-                self.padded,
-                self.field.shape,
-                stages,
-            )
-            return found[0], found[2]
+            found, _, after = self._search(body_outline(model, start, self.camera), start, stages)
+            return found, after
 
         if name == "seated":
             return search(pose, SEATED_STAGES)
         if pose[2, 2] >= 0.99:
             return search(pose, BUTTON_STAGES)
         return search(self._lying_start(model, pose), LYING_STAGES[1:])
+
+    def _search(self, points: np.ndarray, pose: np.ndarray, stages) -> tuple[np.ndarray, float, float]:
+        """`_search` in this image."""
+        return _search(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape, stages)
 
     def _lying_start(self, model: str, pose: np.ndarray) -> np.ndarray:
         """The coarse stage of a lying button's search in one compiled call: twelve starting turns 30

@@ -209,8 +209,9 @@ def score_image(
     else:
         prior = edges = [d.T for d in dets]
     elapsed = time.perf_counter() - t0
-    rows = _match(predictor, f, dets, labels, {"raw": [d.T for d in dets], "prior": prior}, points)
-    rows_edges = _match(predictor, f, dets, acted, {"edges": edges}, points)
+    gt_boxes = _true_boxes(predictor, f)
+    rows = _match(predictor, f, gt_boxes, dets, labels, {"raw": [d.T for d in dets], "prior": prior}, points)
+    rows_edges = _match(predictor, f, gt_boxes, dets, acted, {"edges": edges}, points)
     for d, T in zip(dets, prior, strict=True):
         csv.append(
             f"{f.scene},{f.im},{classes.obj_ids[classes.names.index(d.label)]},{d.score:.4f},"
@@ -229,19 +230,24 @@ def score_image(
     }
 
 
-def _match(predictor: Predictor, f: Scored, dets: list, labels: list[str], poses: dict, points: np.ndarray) -> list:
+def _true_boxes(predictor: Predictor, f: Scored) -> np.ndarray:
+    """The full box of each true pose, (instances, 4): as the network was trained."""
+    names = list(predictor.classes.names)
+    boxes = []
+    for g in f.instances:
+        px = _project_hull(names[g.cls], _T(g.R, g.t), f.K)
+        boxes.append([*px.min(0), *px.max(0)])
+    return np.asarray(boxes).reshape(-1, 4)
+
+
+def _match(
+    predictor: Predictor, f: Scored, gt_boxes: np.ndarray, dets: list, labels: list[str], poses: dict, points
+) -> list:
     """Greedy matching by score (IoU >= 0.5 with the true full box, same class) -> one row per true
     instance (its match's score and pose errors under each key of `poses`) and per unmatched prediction."""
     names = list(predictor.classes.names)
     rows = []
     gts = list(f.instances)
-    gt_boxes = []
-    for g in gts:  # the full box of the true pose: as the network was trained
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = g.R, g.t
-        px = _project_hull(names[g.cls], T, f.K)
-        gt_boxes.append([*px.min(0), *px.max(0)])
-    gt_boxes = np.asarray(gt_boxes).reshape(-1, 4)
     taken = np.zeros(len(gts), bool)
     order = np.argsort([-d.score for d in dets], kind="stable")
     ious = iou(np.array([d.box for d in dets]).reshape(-1, 4), gt_boxes) if dets and gts else None

@@ -9,6 +9,7 @@ photo (variance of the Laplacian) are rejected with the reason.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import cv2
@@ -38,17 +39,55 @@ def sharpness(image: np.ndarray) -> float:
     return float(cv2.Laplacian(grey, cv2.CV_64F).var())
 
 
-def find_markers(image: np.ndarray) -> dict[int, np.ndarray]:
-    """Every marker of the dictionary in the image: id -> (4, 2) sub-pixel corners. One detector pass
-    serves all the table's markers (each pass is a few milliseconds of a frame)."""
-    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
-    params = cv2.aruco.DetectorParameters()
-    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX  # sub-pixel corners: depth hangs on them
-    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(MARKER_DICT), params)
-    corners, ids, _ = detector.detectMarkers(grey)
+SEARCH_MARGIN_PX = 60  # around last frame's corners: wider than any adaptive-threshold window
+
+
+_LOCAL = threading.local()
+
+
+def _detector() -> cv2.aruco.ArucoDetector:
+    """One detector a thread (dataset workers detect side by side), built once: not once a frame."""
+    if getattr(_LOCAL, "detector", None) is None:
+        params = cv2.aruco.DetectorParameters()
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX  # sub-pixel corners: depth hangs on them
+        _LOCAL.detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(MARKER_DICT), params)
+    return _LOCAL.detector
+
+
+def _markers_in(grey: np.ndarray, origin=(0, 0)) -> dict[int, np.ndarray]:
+    corners, ids, _ = _detector().detectMarkers(grey)
     if ids is None:
         return {}
-    return {int(i): c.reshape(4, 2).astype(np.float64) for i, c in zip(ids.ravel(), corners, strict=True)}
+    shift = np.asarray(origin, np.float64)
+    return {int(i): c.reshape(4, 2).astype(np.float64) + shift for i, c in zip(ids.ravel(), corners, strict=True)}
+
+
+def find_markers(image: np.ndarray, near: dict[int, np.ndarray] | None = None) -> dict[int, np.ndarray]:
+    """Every marker of the dictionary in the image: id -> (4, 2) sub-pixel corners. One detector pass
+    serves all the table's markers (each pass is a few milliseconds of a frame).
+
+    `near`: the markers a fixed camera saw last frame. The pass then covers only each one's box and a
+    margin (the cell's four markers: a tenth of the image's pixels), and the whole image only when
+    one of them is not found in its box: a part or the arm over a marker costs the full pass, nothing
+    else does. The margin is wider than the detector's thresholding windows, so the corners are those
+    the whole-image pass finds."""
+    if near:
+        h, w = image.shape[:2]
+        found: dict[int, np.ndarray] = {}
+        for marker_id, corners in near.items():
+            x0, y0 = (max(0, int(v) - SEARCH_MARGIN_PX) for v in corners.min(axis=0))
+            x1, y1 = (int(v) + SEARCH_MARGIN_PX + 1 for v in corners.max(axis=0))
+            box = _markers_in(_grey(image[y0 : min(h, y1), x0 : min(w, x1)]), (x0, y0))
+            if marker_id not in box:
+                break
+            found.update(box)
+        else:
+            return found
+    return _markers_in(_grey(image))
+
+
+def _grey(image: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
 
 
 def detect(image: np.ndarray, K: np.ndarray, distortion, marker_id: int, size: float, found=None) -> MarkerPose:
@@ -87,14 +126,15 @@ def check_photo(image: np.ndarray, K: np.ndarray, distortion, marker_id: int, si
     return found
 
 
-def detect_table(image: np.ndarray, K: np.ndarray, distortion, layout) -> MarkerPose:
+def detect_table(image: np.ndarray, K: np.ndarray, distortion, layout, found=None) -> MarkerPose:
     """The table pose from every declared marker in view, solved together.
 
     `layout` is [(id, black side, pose in the table frame)], the table's own marker first (identity).
     The corners of all markers found go into one PnP, started from the best single-marker pose, so the
     tilt is pinned by points spread across the table rather than by one marker's four corners. With a
-    single marker in view this is `detect` on it; none in view raises MarkerNotFoundError."""
-    markers = find_markers(image)
+    single marker in view this is `detect` on it; none in view raises MarkerNotFoundError. `found`:
+    the image's `find_markers`, where the caller has it already."""
+    markers = find_markers(image) if found is None else found
     found, ids = [], []
     for marker_id, size, T_table_marker in layout:
         try:

@@ -42,8 +42,10 @@ SEATED_STAGES = ((0.002, 0.0005, 0.0, 0.0),)  # the slot fixes a seated button u
 
 def edge_field(image_rgb: np.ndarray) -> np.ndarray:
     """Pixels to the nearest image edge, truncated at TRUNCATE_PX (float32, image size)."""
-    grey = cv2.GaussianBlur(cv2.cvtColor(image_rgb, cv2.COLOR_RGB2GRAY), (0, 0), 1.0)
-    edges = cv2.Canny(grey, 30, 90)
+    blurred = cv2.GaussianBlur(image_rgb, (0, 0), 1.0)
+    edges = np.zeros(image_rgb.shape[:2], np.uint8)
+    for c in range(3):  # any channel's edge: the grey boards differ from the brown table in hue, not in grey
+        edges |= cv2.Canny(np.ascontiguousarray(blurred[..., c]), 30, 90)
     return np.minimum(cv2.distanceTransform(255 - edges, cv2.DIST_L2, 3), TRUNCATE_PX)
 
 
@@ -200,6 +202,12 @@ def padded_field(field: np.ndarray) -> np.ndarray:
     return np.pad(field, 1, constant_values=TRUNCATE_PX).ravel().astype(np.float32)
 
 
+def edge_fields(image_rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The image's `edge_field` and its `padded_field`: what an `EdgeAligner` searches."""
+    field = edge_field(image_rgb)
+    return field, padded_field(field)
+
+
 def _search(points, pose, T_cam_table, K, padded, hw, stages) -> tuple[np.ndarray, float, float]:
     """Best planar move of `pose` (table frame) for the points: (pose, mean distance before, after).
     `padded`: the image's `padded_field`, `hw` the image's height and width."""
@@ -247,11 +255,10 @@ def _with_rotation(pose: np.ndarray, R: np.ndarray) -> np.ndarray:
 class EdgeAligner:
     """Edge alignment in one image, for the support prior to call on each part it puts on the table."""
 
-    def __init__(self, image_rgb: np.ndarray, K: np.ndarray, T_cam_table: np.ndarray, field: np.ndarray | None = None):
-        """`field`: the image's `edge_field`, where the caller made it already (posenet makes it on
-        the other core while the network runs)."""
-        self.field = edge_field(image_rgb) if field is None else field
-        self.padded = padded_field(self.field)
+    def __init__(self, image_rgb: np.ndarray, K: np.ndarray, T_cam_table: np.ndarray, fields=None):
+        """`fields`: the image's `edge_fields`, where the caller made them already (posenet makes them
+        on the other core while the network runs)."""
+        self.field, self.padded = edge_fields(image_rgb) if fields is None else fields
         self.K, self.T_cam_table = K, T_cam_table
         self.camera = np.linalg.inv(T_cam_table)[:3, 3]
         self.log: list[dict] = []

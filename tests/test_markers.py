@@ -9,8 +9,8 @@ from app.cell import Cell
 from app.scene import DEFAULT_EXTRA_MARKERS, SceneError, parse_scene, random_scene
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS
-from perception.aruco import detect, detect_table
-from perception.refine import EdgeAligner
+from perception.aruco import detect, detect_table, find_markers
+from perception.refine import TRUNCATE_PX, EdgeAligner, edge_field
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +44,27 @@ def test_four_markers_pin_the_table_where_one_cannot(cell):
     # with only the first marker listed, the joint solve is the single-marker one
     alone = detect_table(image, k.K, k.distortion, layout[:1])
     assert np.allclose(alone.camera_to_marker, one.camera_to_marker)
+
+
+def test_markers_are_looked_for_where_they_were_and_anywhere_when_gone(cell):
+    """A fixed camera's next frame searches last frame's marker boxes only: the same corners as the
+    whole-image pass; a marker no longer in its box sends the search back to the whole image."""
+    image = cell.render().rgb
+    whole = find_markers(image)
+    assert len(whole) == 1 + len(DEFAULT_EXTRA_MARKERS)
+    near = find_markers(image, whole)
+    assert sorted(near) == sorted(whole)
+    assert max(np.abs(near[i] - whole[i]).max() for i in whole) < 0.01
+    # every marker believed 150 px to the right of where it is: none is in its box, all are found
+    moved = {i: c + np.array([150.0, 0.0]) for i, c in whole.items()}
+    again = find_markers(image, moved)
+    assert sorted(again) == sorted(whole) and max(np.abs(again[i] - whole[i]).max() for i in whole) < 0.01
+    # one marker covered: its box finds nothing, the whole image is searched and the rest still come back
+    covered = image.copy()
+    x0, y0 = whole[0].min(axis=0).astype(int) - 5
+    x1, y1 = whole[0].max(axis=0).astype(int) + 5
+    covered[y0:y1, x0:x1] = 128
+    assert sorted(find_markers(covered, whole)) == sorted(i for i in whole if i != 0)
 
 
 def test_scene_files_declare_extra_markers_and_refuse_a_repeated_id():
@@ -98,3 +119,16 @@ def test_a_detection_centred_on_a_marker_seen_whole_is_the_marker_itself(cell):
         beside = (to_camera @ T_marker @ np.array([0.5 * size + 0.01, 0.0, 0.0, 1.0]))[:3] * 1.1
         assert on_seen_marker(on, T_table_cam, layout) and not on_seen_marker(beside, T_table_cam, layout)
         assert not on_seen_marker(on, T_table_cam, [m for m in layout if m[2] is not T_marker])  # not seen
+
+
+def test_an_edge_of_hue_alone_is_an_edge():
+    """The cell's grey boards and brown table are nearly one grey level (126 against 125.6): an edge
+    field of the grey image alone misses a board's outline and its search turned tens of degrees off."""
+    brown = np.array([150, 120, 90], np.uint8)
+    grey_level = int(round(float(np.dot([0.299, 0.587, 0.114], brown))))
+    image = np.tile(brown, (200, 200, 1))
+    image[60:140, 60:140] = grey_level
+    field = edge_field(image)
+    outline = np.r_[field[60, 70:130], field[139, 70:130], field[70:130, 60], field[70:130, 139]]
+    assert outline.max() < 1.5
+    assert field[100, 100] == TRUNCATE_PX and field[10, 10] == TRUNCATE_PX

@@ -211,7 +211,12 @@ def score_image(
     elapsed = time.perf_counter() - t0
     gt_boxes = _true_boxes(predictor, f)
     rows = _match(predictor, f, gt_boxes, dets, labels, {"raw": [d.T for d in dets], "prior": prior}, points)
-    rows_edges = _match(predictor, f, gt_boxes, dets, acted, {"edges": edges}, points)
+    # the acting column's boxes are its poses' (projected hulls): what the plugin believes, where the
+    # network's box of two buttons side by side can straddle both
+    acting_boxes = [
+        _pose_box(lb, T, f.K) if T is not None else d.box for d, lb, T in zip(dets, acted, edges, strict=True)
+    ]
+    rows_edges = _match(predictor, f, gt_boxes, dets, acted, {"edges": edges}, points, acting_boxes)
     for d, T in zip(dets, prior, strict=True):
         csv.append(
             f"{f.scene},{f.im},{classes.obj_ids[classes.names.index(d.label)]},{d.score:.4f},"
@@ -233,24 +238,29 @@ def score_image(
 def _true_boxes(predictor: Predictor, f: Scored) -> np.ndarray:
     """The full box of each true pose, (instances, 4): as the network was trained."""
     names = list(predictor.classes.names)
-    boxes = []
-    for g in f.instances:
-        px = _project_hull(names[g.cls], _T(g.R, g.t), f.K)
-        boxes.append([*px.min(0), *px.max(0)])
-    return np.asarray(boxes).reshape(-1, 4)
+    return np.asarray([_pose_box(names[g.cls], _T(g.R, g.t), f.K) for g in f.instances]).reshape(-1, 4)
 
 
 def _match(
-    predictor: Predictor, f: Scored, gt_boxes: np.ndarray, dets: list, labels: list[str], poses: dict, points
+    predictor: Predictor,
+    f: Scored,
+    gt_boxes: np.ndarray,
+    dets: list,
+    labels: list[str],
+    poses: dict,
+    points,
+    boxes: list | None = None,
 ) -> list:
     """Greedy matching by score (IoU >= 0.5 with the true full box, same class) -> one row per true
-    instance (its match's score and pose errors under each key of `poses`) and per unmatched prediction."""
+    instance (its match's score and pose errors under each key of `poses`) and per unmatched prediction.
+    `boxes`: the predictions' boxes, where not the network's."""
     names = list(predictor.classes.names)
     rows = []
     gts = list(f.instances)
     taken = np.zeros(len(gts), bool)
     order = np.argsort([-d.score for d in dets], kind="stable")
-    ious = iou(np.array([d.box for d in dets]).reshape(-1, 4), gt_boxes) if dets and gts else None
+    boxes = [d.box for d in dets] if boxes is None else boxes
+    ious = iou(np.array(boxes, float).reshape(-1, 4), gt_boxes) if dets and gts else None
     gt_rows = [{"gt_cls": g.cls, "pred_cls": -1, "score": 0.0, "ignored": g.visible < MIN_VISIBLE} for g in gts]
     for i in order:
         d = dets[i]
@@ -278,6 +288,11 @@ def _T(R, t) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, t
     return T
+
+
+def _pose_box(name: str, T: np.ndarray, K: np.ndarray) -> np.ndarray:
+    px = _project_hull(name, T, K)
+    return np.r_[px.min(0), px.max(0)]
 
 
 def _project_hull(name: str, T: np.ndarray, K: np.ndarray) -> np.ndarray:

@@ -26,9 +26,9 @@ from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTTON
 from domains.objects import BoardSpec
 from perception import lens
-from perception.aruco import MarkerNotFoundError, detect, detect_table
+from perception.aruco import MarkerNotFoundError, detect, detect_table, find_markers
 from perception.plugin import Detection, Observation, Perception, TruthSource
-from perception.refine import EdgeAligner, edge_field
+from perception.refine import EdgeAligner, edge_fields
 from perception.visibility import face_visible
 
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
@@ -41,7 +41,7 @@ DEFAULT_TILT_SIGMA = 20.0  # degrees: tilt error assumed for a network without a
 SLOT_SNAP = 0.02
 # px of mean edge distance by which another resting hypothesis must beat the rule's choice (bench/rests.py:
 # the best margin on the validation split)
-REST_MARGIN_PX = 0.65
+REST_MARGIN_PX = 0.5
 REST_BOX_WEIGHT_PX = 2.0  # px of edge distance one unit of box IoU is worth (the same sweep)
 MARKER_ID, MARKER_SIZE = 0, 0.06
 
@@ -392,24 +392,27 @@ class PosenetPerception(Perception):
         K = k.K
         # the edge field needs only the image: it is drawn on the second core while the marker and the
         # network run on the first (OpenCV and ONNX Runtime both let go of the interpreter)
-        field = self._pool().submit(edge_field, image) if self.prior and self.refine else None
+        field = self._pool().submit(edge_fields, image) if self.prior and self.refine else None
         layout = [(self.marker_id, self.marker_size, np.eye(4))]
+        last = getattr(self, "_table", None)
+        still = last is not None and np.allclose(last[1], observation.camera_pose)
         try:
+            # the camera has not moved: look for the markers where they were last frame first
+            markers = find_markers(image, last[2] if still else None)
             if len(observation.markers) > 1 and observation.marker_pose is not None:
                 # every declared marker in one solve: the table frame is the first marker's
                 to_table = np.linalg.inv(observation.marker_pose)
                 layout = [(i, size, to_table @ pose) for i, size, pose in observation.markers]
-                marker = detect_table(image, K, k.distortion, layout)
+                marker = detect_table(image, K, k.distortion, layout, markers)
             else:
-                marker = detect(image, K, k.distortion, self.marker_id, self.marker_size)
+                marker = detect(image, K, k.distortion, self.marker_id, self.marker_size, markers)
             T_cam_table = marker.camera_to_marker
-            self._table = (T_cam_table, observation.camera_pose.copy())
+            self._table = (T_cam_table, observation.camera_pose.copy(), {i: markers[i] for i in marker.ids})
             marker_seen, seen_markers = True, [m for m in layout if m[0] in marker.ids]
         except MarkerNotFoundError as exc:
             # A part or the arm may hide the marker for a moment; the camera has not moved since it was
             # last seen (same calibrated pose), so that table still holds. Never seen: no table at all.
-            last = getattr(self, "_table", None)
-            if last is None or not np.allclose(last[1], observation.camera_pose):
+            if not still:
                 raise ValueError(f"posenet cannot frame the table: {exc}") from exc
             T_cam_table, marker_seen, seen_markers = last[0], False, []
         acting = self.predictor.preset.score_threshold if self.score_threshold is None else self.score_threshold

@@ -304,6 +304,29 @@ def test_an_inventory_object_seen_nowhere_is_taken_at_its_best_weak_reading():
     assert [(d.label, d.score) for d in kept] == [("board3", 0.9), ("red_button", 0.25), ("arrow_button", 0.18)]
 
 
+def test_a_button_seated_behind_the_safety_button_is_still_found():
+    """The shipped network scores a small button seated behind the safety button in the two-slot board
+    (half its head in view) at 0.12: the inventory recall takes it and seats it, so the state after
+    the insertion is the true one (bench/solve three, seeds 12 and 58, found no plan without it)."""
+    from dataclasses import replace
+
+    from app.executor import observe
+    from app.scene import Placement, random_scene
+    from perception.posenet.plugin import PosenetPerception, default_checkpoint
+    from perception.scene import SceneManager
+
+    scene = random_scene(12, allow_side=False, slot_probability=0.0)
+    seats = {"red_button": "board2_slot1", "safety_button": "board2_slot2"}
+    placements = tuple(Placement(p.name, slot=seats[p.name]) if p.name in seats else p for p in scene.placements)
+    scene = replace(scene, placements=placements)
+    plugin = PosenetPerception(default_checkpoint())
+    with Cell(scene) as cell:
+        obs = observe(cell)
+        state = {str(a) for a in SceneManager(obs.inventory).state(plugin.perceive(obs))}
+    assert "is_button_in_slot(red_button, board2_slot1)" in state, sorted(state)
+    assert "is_button_in_slot(safety_button, board2_slot2)" in state
+
+
 class _NoTruth:
     """A cell stand-in for the truth source: any question about object poses fails the test."""
 

@@ -32,7 +32,10 @@ from perception.refine import EdgeAligner, edge_fields
 from perception.visibility import face_visible
 
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
-RECALL_FLOOR = 0.15  # the lowest score an inventory object not otherwise seen is taken at
+# the lowest score an inventory object not otherwise seen is taken at: a small button seated behind the
+# safety button in the two-slot board shows half its head and scores 0.12 (bench/solve three seeds 12
+# and 58 lost it at 0.15 and found no plan from a state without it)
+RECALL_FLOOR = 0.1
 DEFAULT_TILT_SIGMA = 20.0  # degrees: tilt error assumed for a network without a measured calibration
 # m: a button centre this close to a slot's axis is taken to sit in it. Unambiguous up to 25 mm: the
 # next slot is 50 mm on, and a button standing on the table beside a board (60 mm wide, end slots 30 mm

@@ -135,7 +135,7 @@ def detect_table(image: np.ndarray, K: np.ndarray, distortion, layout, found=Non
     single marker in view this is `detect` on it; none in view raises MarkerNotFoundError. `found`:
     the image's `find_markers`, where the caller has it already."""
     markers = find_markers(image) if found is None else found
-    found, ids = [], []
+    solved, ids = [], []
     for marker_id, size, T_table_marker in layout:
         try:
             pose = detect(image, K, distortion, marker_id, size, markers)
@@ -144,16 +144,16 @@ def detect_table(image: np.ndarray, K: np.ndarray, distortion, layout, found=Non
         ids.append(marker_id)
         s = size / 2
         local = np.array([[-s, s, 0, 1], [s, s, 0, 1], [s, -s, 0, 1], [-s, -s, 0, 1]], np.float64)
-        found.append((pose, (local @ np.asarray(T_table_marker).T)[:, :3], T_table_marker))
-    if not found:
+        solved.append((pose, (local @ np.asarray(T_table_marker).T)[:, :3], T_table_marker))
+    if not solved:
         ids = ", ".join(str(m[0]) for m in layout)
         raise MarkerNotFoundError(f"none of the table's markers ({ids}) found")
-    first, _, T_first = found[0]
+    first, _, T_first = solved[0]
     start = first.camera_to_marker @ np.linalg.inv(T_first)
-    if len(found) == 1:
+    if len(solved) == 1:
         return MarkerPose(start, first.corners, first.reprojection_px, tuple(ids))
-    points = np.vstack([pts for _, pts, _ in found])
-    pixels = np.vstack([p.corners for p, _, _ in found])
+    points = np.vstack([pts for _, pts, _ in solved])
+    pixels = np.vstack([p.corners for p, _, _ in solved])
     rvec, _ = cv2.Rodrigues(start[:3, :3])
     dist = np.asarray(distortion, np.float64)
     ok, rvec, tvec = cv2.solvePnP(points, pixels, K, dist, rvec, start[:3, 3].copy(), True, cv2.SOLVEPNP_ITERATIVE)

@@ -302,6 +302,15 @@ def test_an_inventory_object_seen_nowhere_is_taken_at_its_best_weak_reading():
     # board3 is seen strongly (its weak twin is dropped); red's best weak reading and arrow's are taken;
     # the safety button is not in the inventory, so its weak reading is not
     assert [(d.label, d.score) for d in kept] == [("board3", 0.9), ("red_button", 0.25), ("arrow_button", 0.18)]
+    # board2 read as a second board3 while the inventory's board2 is not seen strongly: it is board2, and
+    # the weak board2 reading elsewhere is not taken; with board2 seen, a second board3 stays a duplicate
+    boards = [det("board3", 0.98), det("board3", 0.67), det("board2", 0.21)]
+    assert [(d.label, d.score) for d in recall_inventory(boards, 0.3, ("board2", "board3"))] == [
+        ("board3", 0.98),
+        ("board2", 0.67),
+    ]
+    both = recall_inventory([*boards, det("board2", 0.5)], 0.3, ("board2", "board3"))
+    assert sorted((d.label, d.score) for d in both) == [("board2", 0.5), ("board3", 0.67), ("board3", 0.98)]
 
 
 def test_a_button_seated_behind_the_safety_button_is_still_found():

@@ -18,6 +18,7 @@ the inventory is still unlocated, and otherwise reported as ambiguous (no name),
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -328,8 +329,20 @@ def recall_inventory(detections: list, acting: float, inventory) -> list:
     """The detections at or above the acting score, plus, for each inventory object with none there, its
     best detection down to RECALL_FLOOR. The inventory says the object is in the cell, so a weak reading
     of it is better than none (a button seated in a board, seen from above, scores lower than one on
-    the table); one that is wrong makes the action's effects fail to show, which the tree catches."""
-    strong = [d for d in detections if d.score >= acting]
+    the table); one that is wrong makes the action's effects fail to show, which the tree catches.
+
+    Boards are one grey block in two lengths, and the network takes one for the other: a board seen
+    strongly a second time while the inventory's other board is not seen strongly is that other board
+    (bench/solve insert_one seed 72: board2 read as a second board3 at 0.67, while the best board2
+    reading, 0.21, lay on the safety button 160 mm away). The edge alignment then fits it with its own
+    outline."""
+    strong = sorted((d for d in detections if d.score >= acting), key=lambda d: -d.score)
+    unseen_boards = [b for b in BOARDS if b in inventory and all(d.label != b for d in strong)]
+    kept: set[str] = set()
+    for i, d in enumerate(strong):
+        if d.label in BOARDS and d.label in kept and unseen_boards:
+            strong[i] = replace(d, label=unseen_boards.pop(0))
+        kept.add(strong[i].label)
     seen = {d.label for d in strong}
     weak = {}
     for d in sorted(detections, key=lambda d: -d.score):

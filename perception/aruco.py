@@ -35,8 +35,7 @@ class MarkerNotFoundError(ValueError):
 
 
 def sharpness(image: np.ndarray) -> float:
-    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
-    return float(cv2.Laplacian(grey, cv2.CV_64F).var())
+    return float(cv2.Laplacian(_grey(image), cv2.CV_64F).var())
 
 
 SEARCH_MARGIN_PX = 60  # around last frame's corners: wider than any adaptive-threshold window

@@ -10,8 +10,7 @@ from app.cell import Cell
 from app.scene import Placement, SceneSpec
 from domains import pose as P
 from domains.buttons.catalogue import BUTTONS
-from perception.posenet.data import hull_vertices
-from perception.posenet.geometry import project
+from perception.posenet.data import hull_box
 from perception.posenet.plugin import prior_poses, read_faces, rest_choice
 from perception.refine import EdgeAligner, body_outline
 from perception.visibility import face_visible
@@ -55,10 +54,8 @@ def test_edges_lay_down_the_lying_buttons_the_tilt_rule_stands_up(scene):
     image, K, T_cam_table, truth = scene
     names = list(SPOTS)
     guesses = [_network_like(truth[n], k) for k, n in enumerate(names)]
-    boxes = []
-    for n in names:  # the network's 2D box, as it was trained: the projected hull of the true pose
-        px = project(K, T_cam_table @ truth[n], hull_vertices(n))
-        boxes.append([*px.min(0), *px.max(0)])
+    # the network's 2D box, as it was trained: the projected hull of the true pose
+    boxes = [hull_box(n, T_cam_table @ truth[n], K) for n in names]
     T_table_cam = np.linalg.inv(T_cam_table)
     rule_only = prior_poses(names, [0.9] * 3, guesses, T_table_cam)
     assert all(T[2, 2] > 0.99 for T in rule_only)  # without the image every one is stood up

@@ -77,6 +77,13 @@ def hull_vertices(name: str) -> np.ndarray:
     return np.asarray(bop.model_mesh(name).convex_hull.vertices, float)
 
 
+def hull_box(name: str, T_cam_obj: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """The full 2D box (x0, y0, x1, y1 px) of the model at `T_cam_obj`: what the network is trained to
+    predict, and what a pose is held against."""
+    px = project(K, T_cam_obj, hull_vertices(name))
+    return np.r_[px.min(0), px.max(0)]
+
+
 def class_info(root: Path) -> ClassInfo:
     info_file = Path(root) / "models" / "models_info.json"
     if not info_file.exists():
@@ -239,9 +246,7 @@ class PoseDataset:
             R, t = warp.pose(inst.R, inst.t)
             if t[2] <= 0.05:
                 continue
-            px = project(K2, np.r_[np.c_[R, t], [[0, 0, 0, 1]]], hull_vertices(self.classes.names[inst.cls]))
-            x0, y0 = px.min(0)
-            x1, y1 = px.max(0)
+            x0, y0, x1, y1 = hull_box(self.classes.names[inst.cls], np.r_[np.c_[R, t], [[0, 0, 0, 1]]], K2)
             cx, cy = (K2[0, 0] * t[0] / t[2] + K2[0, 2], K2[1, 1] * t[1] / t[2] + K2[1, 2])
             clipped = (min(x1, W) - max(x0, 0)) * (min(y1, H) - max(y0, 0))
             if not (0 <= cx < W and 0 <= cy < H) or clipped < 0.5 * (x1 - x0) * (y1 - y0):

@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from perception import bop
 from perception.metrics import add, adi, average_precision, iou
-from perception.posenet.data import MIN_VISIBLE, hull_vertices, read_split
+from perception.posenet.data import MIN_VISIBLE, hull_box, read_split
 from perception.posenet.plugin import read_faces, table_poses
 from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
 from perception.refine import EdgeAligner
@@ -214,7 +214,7 @@ def score_image(
     # the acting column's boxes are its poses' (projected hulls): what the plugin believes, where the
     # network's box of two buttons side by side can straddle both
     acting_boxes = [
-        _pose_box(lb, T, f.K) if T is not None else d.box for d, lb, T in zip(dets, acted, edges, strict=True)
+        hull_box(lb, T, f.K) if T is not None else d.box for d, lb, T in zip(dets, acted, edges, strict=True)
     ]
     rows_edges = _match(predictor, f, gt_boxes, dets, acted, {"edges": edges}, points, acting_boxes)
     for d, T in zip(dets, prior, strict=True):
@@ -238,7 +238,7 @@ def score_image(
 def _true_boxes(predictor: Predictor, f: Scored) -> np.ndarray:
     """The full box of each true pose, (instances, 4): as the network was trained."""
     names = list(predictor.classes.names)
-    return np.asarray([_pose_box(names[g.cls], _T(g.R, g.t), f.K) for g in f.instances]).reshape(-1, 4)
+    return np.asarray([hull_box(names[g.cls], _T(g.R, g.t), f.K) for g in f.instances]).reshape(-1, 4)
 
 
 def _match(
@@ -288,17 +288,6 @@ def _T(R, t) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, t
     return T
-
-
-def _pose_box(name: str, T: np.ndarray, K: np.ndarray) -> np.ndarray:
-    px = _project_hull(name, T, K)
-    return np.r_[px.min(0), px.max(0)]
-
-
-def _project_hull(name: str, T: np.ndarray, K: np.ndarray) -> np.ndarray:
-    from perception.posenet.geometry import project
-
-    return project(K, T, hull_vertices(name))
 
 
 def _clean(x):

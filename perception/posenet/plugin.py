@@ -208,11 +208,9 @@ def rest_choice(costs_px: dict, ious: dict | None, rule: str, margin_px: float =
 
 def _box_iou(aligner, label: str, pose: np.ndarray, box) -> float:
     from perception.metrics import iou
-    from perception.posenet.data import hull_vertices
-    from perception.posenet.geometry import project
+    from perception.posenet.data import hull_box
 
-    px = project(aligner.K, aligner.T_cam_table @ pose, hull_vertices(_spec(label).name))
-    return float(iou(np.asarray(box), np.r_[px.min(0), px.max(0)])[0, 0])
+    return float(iou(np.asarray(box), hull_box(_spec(label).name, aligner.T_cam_table @ pose, aligner.K))[0, 0])
 
 
 def verify_rest(

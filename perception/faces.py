@@ -24,6 +24,11 @@ from domains.meshes import TEXTURE_PX, button_texture
 TURNS = 72  # samples around the face: 5 degrees apart, the turn's resolution
 RADII = (0.2, 0.4, 0.6, 0.8)  # of the face's radius: inside the rim, which blends into the body
 MIN_FACE_PX = 12.0  # a face narrower than this in the image shows no readable design
+# a design explains at least this share more of a face's variation than a flat colour does, or nothing
+# is printed where the face is taken to be (a lying button's stem end, a body seen from its side): on
+# the validation split of data/cell4k every look-alike face in view read 1.4 or more, and every pose
+# that put a face where the body or the stem end was read 1.09 or less
+MIN_DESIGN_EVIDENCE = 1.2
 
 
 @dataclass(frozen=True)
@@ -32,9 +37,13 @@ class FaceReading:
     turn: float  # radians about the button's own z: its pose turned by this shows the design aligned
     residuals: dict  # per look-alike, the RMS misfit of its best turn, in the image's 0-1 units
     contrast: float  # the second-best misfit over the best: 1 means the face says nothing
+    evidence: float  # a flat colour's misfit over the best design's: 1 means no design is there at all
 
     def confident(self, ratio: float = 1.5) -> bool:
         return self.contrast >= ratio
+
+    def shows_a_design(self) -> bool:
+        return self.evidence >= MIN_DESIGN_EVIDENCE
 
 
 def _grid(radius: float, z: float) -> np.ndarray:
@@ -113,6 +122,7 @@ def read_face(image_rgb: np.ndarray, K: np.ndarray, T_cam_obj: np.ndarray, candi
     residuals = {name: float(fits[name][best[name]]) for name in candidates}
     order = sorted(residuals, key=residuals.get)
     contrast = residuals[order[1]] / max(residuals[order[0]], 1e-6) if len(order) > 1 else float("inf")
+    evidence = float(observed.std()) / max(residuals[order[0]], 1e-6)  # observed.std(): the flat fit's misfit
     # the design read k samples further round matches: the button is turned by -k steps from its pose
     turn = -best[order[0]] * 2 * np.pi / TURNS
-    return FaceReading(order[0], float(turn), residuals, float(contrast))
+    return FaceReading(order[0], float(turn), residuals, float(contrast), evidence)

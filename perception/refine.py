@@ -259,6 +259,7 @@ class EdgeAligner:
         """`fields`: the image's `edge_fields`, where the caller made them already (posenet makes them
         on the other core while the network runs)."""
         self.field, self.padded = edge_fields(image_rgb) if fields is None else fields
+        self.image = image_rgb  # for a look-alike's face, which tells its resting hypotheses apart
         self.K, self.T_cam_table = K, T_cam_table
         self.camera = np.linalg.inv(T_cam_table)[:3, 3]
         self.log: list[dict] = []
@@ -276,11 +277,12 @@ class EdgeAligner:
             return pose
         return self._note(label, pose, *self._search(_button_points(model, pose, self.camera), pose, BUTTON_STAGES))
 
-    def fit(self, label: str, name: str, pose: np.ndarray) -> tuple[np.ndarray, float]:
+    def fit(self, label: str, name: str, pose: np.ndarray, whole_turn: bool = True) -> tuple[np.ndarray, float]:
         """One resting hypothesis of a button (table frame) moved onto its body's edges: (pose, mean
         edge distance in px). `name` "seated" is held near its slot; a lying pose searches the whole
         turn coarsely from twelve starts, each with the outline that start shows the camera (which rims
-        face the camera changes as a lying button turns), and refines the best."""
+        face the camera changes as a lying button turns), and refines the best (only refines `pose`
+        when not `whole_turn`)."""
         model = _body(label)
 
         def search(start: np.ndarray, stages) -> tuple[np.ndarray, float]:
@@ -291,7 +293,7 @@ class EdgeAligner:
             return search(pose, SEATED_STAGES)
         if pose[2, 2] >= 0.99:
             return search(pose, BUTTON_STAGES)
-        return search(self._lying_start(model, pose), LYING_STAGES[1:])
+        return search(self._lying_start(model, pose) if whole_turn else pose, LYING_STAGES[1:])
 
     def _search(self, points: np.ndarray, pose: np.ndarray, stages) -> tuple[np.ndarray, float, float]:
         """`_search` in this image."""

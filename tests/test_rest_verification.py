@@ -11,7 +11,7 @@ from app.scene import Placement, SceneSpec
 from domains import pose as P
 from domains.buttons.catalogue import BUTTONS
 from perception.posenet.data import hull_box
-from perception.posenet.plugin import prior_poses, read_faces, rest_choice
+from perception.posenet.plugin import by_the_face, prior_poses, read_faces, rest_choice, support_prior
 from perception.refine import EdgeAligner, body_outline
 from perception.visibility import face_visible
 
@@ -95,3 +95,37 @@ def test_a_lying_body_shows_its_stem_and_a_standing_one_its_face_rim():
     lying = body_outline("red_button", P.make((0.1, 0.0, 0.014), P.rot_x(np.pi / 2)), camera)
     stem = BUTTONS["red_button"].stem
     assert np.any(np.isclose(np.hypot(lying[:, 0], lying[:, 1]), stem.radius) & (lying[:, 2] < stem.z))
+
+
+def test_a_look_alike_is_turned_end_for_end_and_laid_down_by_its_face(scene):
+    """The edges' hypotheses are handed over wrong, as the black face on the dark body leaves them now
+    and then: the arrow (face to the camera) turned end for end, the red (face away) stood up. The face
+    puts both right: a design where the arrow's face turns to the camera, none where the standing red
+    would show its face."""
+    image, K, T_cam_table, truth = scene
+    aligner = EdgeAligner(image, K, T_cam_table)
+    T_table_cam = np.linalg.inv(T_cam_table)
+    upright = next(r for r in BUTTONS["red_button"].resting_poses if r.name == "upright")
+    face = BUTTONS["arrow_button"].face_centre
+
+    arrow = truth["arrow_button"]
+    end_over = arrow.copy()
+    end_over[:3, :3] = P.rot_z(np.pi)[:3, :3] @ arrow[:3, :3]
+    standing = support_prior("arrow_button", arrow, T_table_cam, rest=upright)
+    fits = {
+        "side": aligner.fit("arrow_button", "side", end_over, whole_turn=False),
+        "upright": aligner.fit("arrow_button", "upright", standing),
+    }
+    assert not face_visible(T_cam_table @ fits["side"][0], face)  # handed over with its face away
+    name, (pose, _) = by_the_face(aligner, "arrow_button", fits, "side")
+    assert name == "side" and face_visible(T_cam_table @ pose, face)
+    assert np.linalg.norm(pose[:3, 3] - arrow[:3, 3]) < 0.003
+
+    red = truth["red_button"]
+    fits = {
+        "upright": aligner.fit("red_button", "upright", support_prior("red_button", red, T_table_cam, rest=upright)),
+        "side": aligner.fit("red_button", "side", red, whole_turn=False),
+    }
+    name, (pose, _) = by_the_face(aligner, "red_button", fits, "upright")
+    assert name == "side" and not face_visible(T_cam_table @ pose, face)
+    assert np.linalg.norm(pose[:3, 3] - red[:3, 3]) < 0.003

@@ -28,6 +28,7 @@ from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTT
 from domains.objects import BoardSpec
 from perception import lens
 from perception.aruco import MarkerNotFoundError, detect, detect_table, find_markers
+from perception.faces import MIN_DESIGN_EVIDENCE, read_face
 from perception.plugin import Detection, Observation, Perception, TruthSource
 from perception.refine import EdgeAligner, edge_fields
 from perception.visibility import face_visible
@@ -46,6 +47,9 @@ SLOT_SNAP = 0.02
 # px of mean edge distance by which another resting hypothesis must beat the rule's choice (bench/rests.py:
 # the best margin on the validation split)
 REST_MARGIN_PX = 0.5
+# px: a face-away hypothesis may fit the edges this much worse than a facing one that shows no design
+# (validation split: the 9 it rightly replaced fitted from 0.34 better to 0.26 worse)
+FACE_AWAY_MARGIN_PX = 0.5
 REST_BOX_WEIGHT_PX = 2.0  # px of edge distance one unit of box IoU is worth (the same sweep)
 MARKER_ID, MARKER_SIZE = 0, 0.06
 
@@ -236,6 +240,11 @@ def verify_rest(
     costs = {n: f[1] for n, f in fits.items()}
     ious = {n: _box_iou(aligner, label, f[0], box) for n, f in fits.items()} if box is not None else None
     chosen = rest_choice(costs, ious, rule)
+    by_face = False
+    if _spec(label).name in LOOK_ALIKES and getattr(aligner, "image", None) is not None:
+        before = fits[chosen][0]
+        chosen, fits[chosen] = by_the_face(aligner, label, fits, chosen)
+        by_face = fits[chosen][0] is not before
     aligner.log.append(
         {
             "label": label,
@@ -247,13 +256,75 @@ def verify_rest(
             "pose": fits[chosen][0].tolist(),
         }
     )
-    if chosen == rule and not (chosen == "upright" and _spec(label).name in LOOK_ALIKES):
+    if chosen == rule and not by_face and not (chosen == "upright" and _spec(label).name in LOOK_ALIKES):
         return None
     # an upright look-alike ends on its whole body's fit, not on the head-outline alignment alone, which
     # from some starting points slides 6-10 mm onto the black arrow head's lower outline (the body fit of
     # the same detections: 0.1-0.5 mm, insert_one seed 34, three seeds 13 and 70); the safety button's
     # wide head outline does better than its body's (AR ADD-S 97.3 against 95.8 %), so it keeps it
     return fits[chosen][0]
+
+
+def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tuple[np.ndarray, float]]:
+    """A look-alike's resting hypothesis checked against its face, which the edges see poorly: the
+    black arrow face on the dark body has no outline, the head is only 3 mm a side wider than the stem,
+    and a lying button's two ends fit its edges alike often enough (of the validation split's 125 lying
+    look-alikes, 6 were turned end for end and 13 stood up; 8 standing arrows were laid down). A face
+    is printed, and a design seen is strong evidence (nothing else on the table reads as one:
+    `FaceReading.shows_a_design`), a design not seen weak (a pose a few mm off samples the body). So
+    every hypothesis is read where it puts the face: a standing one at its body fit and at its head
+    outline's fit (the body fit slides 5-6 mm off a black face now and then), a lying one at both its
+    ends (the edges' end, and the other end refined). Then:
+    - where some hypothesis shows a design, the edges' choice stands if it is one of them, else the
+      best-fitting of them is taken;
+    - where none does, a hypothesis turning its face to the camera without a design gives way to the
+      best one whose face is turned away, if that fits the edges within FACE_AWAY_MARGIN_PX.
+    `fits`: hypothesis name -> (table-frame pose, edge px) from `verify_rest`. Returns the chosen name
+    and its (pose, edge px)."""
+
+    def design_shows(T_table_obj: np.ndarray) -> float | None:
+        """The design evidence where the pose puts the face; None where the face is turned away or
+        leaves the image."""
+        T = aligner.T_cam_table @ T_table_obj
+        if not face_visible(T, BUTTONS[LOOK_ALIKES[0]].face_centre):
+            return None
+        reading = read_face(aligner.image, aligner.K, T, LOOK_ALIKES)
+        return None if reading is None else reading.evidence
+
+    hypotheses = []  # (name, pose, edge px, evidence or None)
+    for name, (pose, cost) in fits.items():
+        if name in ("upright", "seated"):
+            poses = [pose, aligner.button(label, pose)] if name == "upright" else [pose]
+            read = [(design_shows(q), i) for i, q in enumerate(poses)]
+            best = max(read, key=lambda r: -1.0 if r[0] is None else r[0])
+            hypotheses.append((name, poses[best[1]], cost, best[0]))
+        else:
+            end_over = pose.copy()  # about the table's normal through the body's centre: the ends swap
+            end_over[:3, :3] = P.rot_z(np.pi)[:3, :3] @ pose[:3, :3]
+            other, other_cost = aligner.fit(label, name, end_over, whole_turn=False)
+            hypotheses.append((name, pose, cost, design_shows(pose)))
+            hypotheses.append((name, other, other_cost, design_shows(other)))
+    # the edges' choice: the first hypothesis of that name (a lying one's own end)
+    mine = next(h for h in hypotheses if h[0] == chosen)
+    showing = [h for h in hypotheses if h[3] is not None and h[3] >= MIN_DESIGN_EVIDENCE]
+    if showing:
+        pick = mine if any(h is mine for h in showing) else min(showing, key=lambda h: h[2])
+    elif mine[3] is not None:  # its face turned to the camera, no design on it
+        away = [h for h in hypotheses if h[3] is None]
+        pick = min(away, key=lambda h: h[2]) if away else mine
+        if pick[2] > mine[2] + FACE_AWAY_MARGIN_PX:
+            pick = mine
+    else:
+        pick = mine
+    aligner.log.append(
+        {
+            "label": label,
+            "face_check": [(h[0], round(h[2], 3), None if h[3] is None else round(h[3], 2)) for h in hypotheses],
+            "from": chosen,
+            "to": next(i for i, h in enumerate(hypotheses) if h is pick),
+        }
+    )
+    return pick[0], (pick[1], pick[2])
 
 
 def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tuple[int, ...] = (), aligner=None) -> list:

@@ -18,7 +18,7 @@ the inventory is still unlocated, and otherwise reported as ambiguous (no name),
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +52,16 @@ REST_MARGIN_PX = 0.5
 FACE_AWAY_MARGIN_PX = 0.5
 REST_BOX_WEIGHT_PX = 2.0  # px of edge distance one unit of box IoU is worth (the same sweep)
 MARKER_ID, MARKER_SIZE = 0, 0.06
+
+
+@dataclass(frozen=True)
+class SeenTable:
+    """The table as the marker last framed it: kept for a fixed camera, whose table holds while a part
+    or the arm hides the marker, and whose markers are looked for where they were first."""
+
+    T_cam_table: np.ndarray
+    camera_pose: np.ndarray  # the calibrated camera pose it was seen from
+    corners: dict  # marker id -> its image corners then
 
 
 def default_checkpoint() -> Path | None:
@@ -479,11 +489,11 @@ class PosenetPerception(Perception):
         # network run on the first (OpenCV and ONNX Runtime both let go of the interpreter)
         field = self._pool().submit(edge_fields, image) if self.prior and self.refine else None
         layout = [(self.marker_id, self.marker_size, np.eye(4))]
-        last = getattr(self, "_table", None)
-        still = last is not None and np.allclose(last[1], observation.camera_pose)
+        last: SeenTable | None = getattr(self, "_table", None)
+        still = last is not None and np.allclose(last.camera_pose, observation.camera_pose)
         try:
             # the camera has not moved: look for the markers where they were last frame first
-            markers = find_markers(image, last[2] if still else None)
+            markers = find_markers(image, last.corners if still else None)
             if len(observation.markers) > 1 and observation.marker_pose is not None:
                 # every declared marker in one solve: the table frame is the first marker's
                 to_table = np.linalg.inv(observation.marker_pose)
@@ -492,14 +502,14 @@ class PosenetPerception(Perception):
             else:
                 marker = detect(image, K, k.distortion, self.marker_id, self.marker_size, markers)
             T_cam_table = marker.camera_to_marker
-            self._table = (T_cam_table, observation.camera_pose.copy(), {i: markers[i] for i in marker.ids})
+            self._table = SeenTable(T_cam_table, observation.camera_pose.copy(), {i: markers[i] for i in marker.ids})
             marker_seen, seen_markers = True, [m for m in layout if m[0] in marker.ids]
         except MarkerNotFoundError as exc:
             # A part or the arm may hide the marker for a moment; the camera has not moved since it was
             # last seen (same calibrated pose), so that table still holds. Never seen: no table at all.
             if not still:
                 raise ValueError(f"posenet cannot frame the table: {exc}") from exc
-            T_cam_table, marker_seen, seen_markers = last[0], False, []
+            T_cam_table, marker_seen, seen_markers = last.T_cam_table, False, []
         acting = self.predictor.preset.score_threshold if self.score_threshold is None else self.score_threshold
         found, timing = self.predictor.predict(image, K, T_cam_table, min(acting, RECALL_FLOOR))
         # before the prior, which seats buttons on the boards it is given and aligns one board per name

@@ -67,6 +67,12 @@ JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above it
 RETREAT = 0.05  # m straight up after a jam, before anything else moves
 SEARCH_RADII = (0.0008, 0.0016, 0.0024, 0.0032)  # m: spiral rings tried after a jam (chamfer 1.5 mm)
 SEARCH_LIFT = 0.004  # m lifted between two tries, enough to clear the rim
+# m lifted, the part still held, before the fingers open on a part a guarded descent set down: it is let
+# go unloaded. Pressed onto its seat, a part tilted a degree in the grasp wedges its rim 0.3-0.7 mm into
+# the board, and the opening fingers' friction then walks it up out of the hole (oracle, bench/solve
+# three seed 82: the safety button 5 mm up and 13 degrees over when the fingers were open). The stem is
+# 14 mm into the hole, so 1 mm up keeps it there.
+EASE_OFF = 0.001
 
 
 @dataclass
@@ -85,6 +91,7 @@ class CellExecutor:
     on_perceive: object = None  # callable(observation, detections, state) after every perception
     identities: dict = field(default_factory=dict)  # look-alike -> where it was put back once identified
     last_grasp_pose: np.ndarray | None = None  # the tool pose at the last closing that held a part
+    set_down: str | None = None  # the reference of the guarded descent that last set the held part down
     _fresh: bool = False
     _state: frozenset = frozenset()
     _started: set = field(default_factory=set)
@@ -174,6 +181,7 @@ class CellExecutor:
                 return f"{label}: reference {ref} is not perceived"
             target = retarget(ref_pose, step.relative, ref in BUTTONS, step.world_yaw)
         self._fresh = False
+        self.set_down = None
         descending = target[2, 3] < self.cell.backend.tcp_pose()[2, 3] - 1e-3
         guarded = step.mode == "linear" and self.believed_held is not None and descending
         try:
@@ -196,12 +204,16 @@ class CellExecutor:
                 found = self._search_hole(target, label, ref)
                 if found is not None:
                     self.events.append({"event": "found the hole", "label": label, "offset_mm": found * 1000})
+                    self.set_down = ref
                     return None
                 stuck = self._back_off("retreat from jam", ref)
                 return f"{label}: jammed {above * 1000:.1f} mm above the seat with {force:.0f} N on the wrist{stuck}"
+            self.set_down = ref
             return None  # stopped on its seat: the force is the seat pushing back
         if step.mode == "linear" and not descending and self.believed_held is not None and self.faults is not None:
             self.faults.after_lift(action, self.cell)
+        if guarded:
+            self.set_down = ref
         if not result.ok:
             return (
                 f"{label}: ended {result.position_error * 1000:.1f} mm / "
@@ -220,6 +232,16 @@ class CellExecutor:
             self.events.append({"event": "refused", "label": name, "why": str(exc)})
             return f"; the arm stays there ({exc})"
         return ""
+
+    def _ease_off(self) -> None:
+        """EASE_OFF straight up before letting go of a part set down on its seat; a refused move (the
+        policy's margin) leaves it pressed, and is said."""
+        up = P.make((0, 0, EASE_OFF)) @ self.cell.backend.tcp_pose()
+        try:
+            self.cell.motion.move_linear(up, "ease off before opening", check=self.checks(self.set_down))
+        except (UnreachableError, CollisionError, ValueError) as exc:
+            self.events.append({"event": "refused", "label": "ease off before opening", "why": str(exc)})
+        self.set_down = None
 
     def _search_hole(self, target: np.ndarray, label: str, ref: str) -> float | None:
         """The fitter's way with a peg that meets the rim: back off a few millimetres and feel for the
@@ -244,6 +266,8 @@ class CellExecutor:
         if command == "open":
             if self.believed_held in LOOK_ALIKES:  # it stays where it is let go: remember which it is
                 self.identities[self.believed_held] = self.cell.backend.tcp_pose()[:3, 3].copy()
+            if self.set_down is not None and self.believed_held is not None:
+                self._ease_off()
             self.cell.backend.open_gripper()
             self.released, self.believed_held = self.believed_held, None
             return None

@@ -22,6 +22,7 @@ from skills.robot_model import FINGER_FORCE, FINGER_JOINTS, FINGER_STROKE, TCP_F
 GRASP_FORCE_LIMIT = 60.0  # N, maximum force of the grasp constraint (its stiffness limit)
 FINGER_SPEED = 0.15  # m/s
 MAX_ACTUATION_STEPS = 120  # half a second at 240 Hz, a pneumatic stroke
+RELEASE_STEPS = 24  # at most a tenth of a second of opening before the grasp lets go of the part
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,27 @@ class Gripper:
         return GraspResult(held, self.width(), left, right)
 
     def open(self) -> None:
+        """The pads leave the part before the grasp does. The constraint stands in for the pads'
+        friction, so it holds until neither pad touches the part: let go at the valve's command
+        instead, a part whose head the squeezing pads had pressed half a millimetre into (pybullet's
+        penetration) is pushed out against the other, still touching pad and walks up it, out of the
+        hole it was just set into (bench/solve three seed 82, oracle: the safety button 5 mm up and 13
+        degrees over)."""
         if self._constraint is not None:
+            for j in self.fingers:
+                pb.setJointMotorControl2(
+                    self.body,
+                    j,
+                    pb.POSITION_CONTROL,
+                    targetPosition=FINGER_STROKE,
+                    force=FINGER_FORCE,
+                    maxVelocity=FINGER_SPEED,
+                    physicsClientId=self.client,
+                )
+            for _ in range(RELEASE_STEPS):
+                if not any(self.held in self._touching(j) for j in self.fingers):
+                    break
+                self.step()
             pb.removeConstraint(self._constraint, physicsClientId=self.client)
         self._constraint, self.held = None, None
         self._drive(FINGER_STROKE)

@@ -67,3 +67,35 @@ def test_unreachable_target_leaves_the_robot_where_it_was(cell):
     with pytest.raises(UnreachableError, match="behind-the-moon"):
         cell.motion.move_to(P.make((2.0, 0.0, 0.1), DOWN), "behind-the-moon")
     assert np.allclose(cell.arm.q(), before, atol=1e-9)
+
+
+def test_the_grasp_lets_go_once_the_pads_have_left_the_part(cell, monkeypatch):
+    """The grasp constraint stands in for the pads' friction, so it must outlast their contact: removed
+    while the pads still press into the head, it left the part to pybullet's penetration push-out
+    against the other pad (bench/solve three seed 7 on posenet: the safety button walked out of its
+    hole). Both pads touch the head when the fingers close; neither when the grasp lets go, and the
+    part hangs where it was held until then."""
+    import pybullet as pb
+
+    from skills.scripted import pick, top_down_tcp
+
+    spec = BUTTONS["safety_button"]
+    result = pick(cell.motion, cell.gripper, top_down_tcp(spec, cell.pose("safety_button"), 0.3))
+    assert result.ok
+    body = cell.bodies["safety_button"]
+    gripper = cell.gripper
+    assert all(body in gripper._touching(j) for j in gripper.fingers)
+    held_at = cell.pose("safety_button")
+    at_release = {}
+    remove = pb.removeConstraint
+
+    def spy(constraint, physicsClientId):
+        at_release["touching"] = [body in gripper._touching(j) for j in gripper.fingers]
+        at_release["moved_mm"] = float(np.linalg.norm(cell.pose("safety_button")[:3, 3] - held_at[:3, 3]) * 1000)
+        return remove(constraint, physicsClientId=physicsClientId)
+
+    monkeypatch.setattr(pb, "removeConstraint", spy)
+    gripper.open()
+    assert at_release["touching"] == [False, False]
+    assert at_release["moved_mm"] < 0.5
+    assert gripper.held is None

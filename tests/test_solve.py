@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from app.cell import Cell
@@ -40,6 +41,22 @@ def test_one_insertion():
     assert r.success and r.status == "success" and r.replans == 0
     assert r.plan == ["pick_small(red_button, gripper)", "insert_small(red_button, board3_slot2, gripper)"]
     assert "is_button_in_slot(red_button, board3_slot2)" in r.truth_state
+
+
+def test_a_part_set_down_tilted_in_the_grasp_stays_seated_when_let_go():
+    """Seeded scene 82 of bench/solve: the safety button hangs 1.4 degrees tilted in the grasp after its
+    transfer, and set down on board3_slot1 its collar presses 0.3-0.7 mm into the board. Let go there,
+    with the pads still pressed into its head, it walked 5 mm up the opening fingers and fell over; the
+    executor eases 1 mm off before opening and the grasp lets go once the pads have left the head, so
+    it stays seated (judged from simulator truth)."""
+    from app.scene import random_scene
+
+    with Cell(random_scene(82, allow_side=False, slot_probability=0.0)) as cell:
+        goals = parse_goals(["is_button_in_slot(safety_button, board3_slot1)"], cell.scene.object_names)
+        report = solve(cell, ACTIONS, goals, OraclePerception())
+        seated = cell.pose("safety_button")
+    assert report.success and report.replans == 0, report.status  # success: the goal holds in simulator truth
+    assert seated[2, 2] > np.cos(np.radians(3.0))  # upright in its hole
 
 
 def test_three_buttons_into_three_slots():

@@ -70,7 +70,8 @@ class Gripper:
         states = pb.getJointStates(self.body, self.fingers, physicsClientId=self.client)
         return float(sum(s[0] for s in states))
 
-    def _drive(self, target: float) -> None:
+    def _command(self, target: float) -> None:
+        """The valve's command: both fingers driven towards `target` with the cylinder's force."""
         for j in self.fingers:
             pb.setJointMotorControl2(
                 self.body,
@@ -81,6 +82,9 @@ class Gripper:
                 maxVelocity=FINGER_SPEED,
                 physicsClientId=self.client,
             )
+
+    def _drive(self, target: float) -> None:
+        self._command(target)
         last = self.width()
         for i in range(MAX_ACTUATION_STEPS):
             self.step()
@@ -126,19 +130,10 @@ class Gripper:
         friction, so it holds until neither pad touches the part: let go at the valve's command
         instead, a part whose head the squeezing pads had pressed half a millimetre into (pybullet's
         penetration) is pushed out against the other, still touching pad and walks up it, out of the
-        hole it was just set into (bench/solve three seed 82, oracle: the safety button 5 mm up and 13
-        degrees over)."""
+        hole it was just set into (bench/solve three seeds 7 and 26 on posenet: the safety button 4-5 mm
+        up and 12 degrees over)."""
         if self._constraint is not None:
-            for j in self.fingers:
-                pb.setJointMotorControl2(
-                    self.body,
-                    j,
-                    pb.POSITION_CONTROL,
-                    targetPosition=FINGER_STROKE,
-                    force=FINGER_FORCE,
-                    maxVelocity=FINGER_SPEED,
-                    physicsClientId=self.client,
-                )
+            self._command(FINGER_STROKE)
             for _ in range(RELEASE_STEPS):
                 if not any(self.held in self._touching(j) for j in self.fingers):
                     break
@@ -151,15 +146,7 @@ class Gripper:
         """Fingers fully open at rest; only for building a scene."""
         for j in self.fingers:
             pb.resetJointState(self.body, j, FINGER_STROKE, 0.0, physicsClientId=self.client)
-            pb.setJointMotorControl2(
-                self.body,
-                j,
-                pb.POSITION_CONTROL,
-                targetPosition=FINGER_STROKE,
-                force=FINGER_FORCE,
-                maxVelocity=FINGER_SPEED,
-                physicsClientId=self.client,
-            )
+        self._command(FINGER_STROKE)
 
 
 def _link_pose(client: int, body: int, link: int) -> np.ndarray:

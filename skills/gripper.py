@@ -130,7 +130,7 @@ class Gripper:
         friction, so it holds until neither pad touches the part: let go at the valve's command
         instead, a part whose head the squeezing pads had pressed half a millimetre into (pybullet's
         penetration) is pushed out against the other, still touching pad and walks up it, out of the
-        hole it was just set into (bench/solve three seeds 7 and 26 on posenet: the safety button 4-5 mm
+        hole it was just set into (bench/solve three seed 7 on posenet: the safety button 4-5 mm
         up and 12 degrees over)."""
         if self._constraint is not None:
             self._command(FINGER_STROKE)

@@ -28,7 +28,7 @@ from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTT
 from domains.objects import BoardSpec
 from perception import lens
 from perception.aruco import MarkerNotFoundError, detect, detect_table, find_markers
-from perception.faces import MIN_DESIGN_EVIDENCE, read_face
+from perception.faces import FaceReading, read_face
 from perception.plugin import Detection, Observation, Perception, TruthSource
 from perception.refine import EdgeAligner, edge_fields
 from perception.visibility import face_visible
@@ -251,7 +251,7 @@ def verify_rest(
     ious = {n: _box_iou(aligner, label, f[0], box) for n, f in fits.items()} if box is not None else None
     chosen = rest_choice(costs, ious, rule)
     by_face = False
-    if _spec(label).name in LOOK_ALIKES and getattr(aligner, "image", None) is not None:
+    if _spec(label).name in LOOK_ALIKES:
         before = fits[chosen][0]
         chosen, fits[chosen] = by_the_face(aligner, label, fits, chosen)
         by_face = fits[chosen][0] is not before
@@ -292,31 +292,32 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     `fits`: hypothesis name -> (table-frame pose, edge px) from `verify_rest`. Returns the chosen name
     and its (pose, edge px)."""
 
-    def design_shows(T_table_obj: np.ndarray) -> float | None:
-        """The design evidence where the pose puts the face; None where the face is turned away or
-        leaves the image."""
+    def face_at(T_table_obj: np.ndarray) -> FaceReading | None:
+        """The face where the pose puts it; None where the face is turned away or leaves the image."""
         T = aligner.T_cam_table @ T_table_obj
         if not face_visible(T, BUTTONS[LOOK_ALIKES[0]].face_centre):
             return None
-        reading = read_face(aligner.image, aligner.K, T, LOOK_ALIKES)
-        return None if reading is None else reading.evidence
+        return read_face(aligner.image, aligner.K, T, LOOK_ALIKES)
 
-    hypotheses = []  # (name, pose, edge px, evidence or None)
+    def evidence(reading: FaceReading | None) -> float:
+        return -1.0 if reading is None else reading.evidence
+
+    hypotheses = []  # (name, pose, edge px, face reading or None)
     for name, (pose, cost) in fits.items():
         if name in ("upright", "seated"):
             poses = [pose, aligner.button(label, pose)] if name == "upright" else [pose]
-            read = [(design_shows(q), i) for i, q in enumerate(poses)]
-            best = max(read, key=lambda r: -1.0 if r[0] is None else r[0])
-            hypotheses.append((name, poses[best[1]], cost, best[0]))
+            read = [(face_at(q), q) for q in poses]
+            reading, best = max(read, key=lambda r: evidence(r[0]))
+            hypotheses.append((name, best, cost, reading))
         else:
             end_over = pose.copy()  # about the table's normal through the body's centre: the ends swap
             end_over[:3, :3] = P.rot_z(np.pi)[:3, :3] @ pose[:3, :3]
             other, other_cost = aligner.fit(label, name, end_over, whole_turn=False)
-            hypotheses.append((name, pose, cost, design_shows(pose)))
-            hypotheses.append((name, other, other_cost, design_shows(other)))
+            hypotheses.append((name, pose, cost, face_at(pose)))
+            hypotheses.append((name, other, other_cost, face_at(other)))
     # the edges' choice: the first hypothesis of that name (a lying one's own end)
     mine = next(h for h in hypotheses if h[0] == chosen)
-    showing = [h for h in hypotheses if h[3] is not None and h[3] >= MIN_DESIGN_EVIDENCE]
+    showing = [h for h in hypotheses if h[3] is not None and h[3].shows_a_design()]
     if showing:
         pick = mine if any(h is mine for h in showing) else min(showing, key=lambda h: h[2])
     elif mine[3] is not None:  # its face turned to the camera, no design on it
@@ -329,7 +330,7 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     aligner.log.append(
         {
             "label": label,
-            "face_check": [(h[0], round(h[2], 3), None if h[3] is None else round(h[3], 2)) for h in hypotheses],
+            "face_check": [(h[0], round(h[2], 3), h[3] and round(h[3].evidence, 2)) for h in hypotheses],
             "from": chosen,
             "to": next(i for i, h in enumerate(hypotheses) if h is pick),
         }

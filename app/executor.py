@@ -14,6 +14,7 @@ import numpy as np
 from app.cell import PERCEIVE_Q, Cell
 from app.faults import FaultInjector
 from app.inspection import apply_identities
+from app.scene import cell_region
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, seen_as, slot_board
 from domains.learn import WORLD, Move
@@ -56,6 +57,7 @@ def observe(cell: Cell, with_image: bool = True, believed_held: str | None = Non
         camera_pose=cell.camera_pose,
         marker_pose=cell.marker_pose(),
         markers=cell.marker_layout(),
+        workspace=cell_region(),
         joint_angles=cell.backend.q(),
         finger_width=cell.backend.gripper_width(),
         believed_held=believed_held,
@@ -63,6 +65,7 @@ def observe(cell: Cell, with_image: bool = True, believed_held: str | None = Non
     )
 
 
+MIN_RELEASE_OPENING = 0.002  # m: fingers that open less than this from the part's width are still on it
 JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
 RETREAT = 0.05  # m straight up after a jam, before anything else moves
 SEARCH_RADII = (0.0008, 0.0016, 0.0024, 0.0032)  # m: spiral rings tried after a jam (chamfer 1.5 mm)
@@ -268,7 +271,26 @@ class CellExecutor:
                 self.identities[self.believed_held] = self.cell.backend.tcp_pose()[:3, 3].copy()
             if self.set_down is not None and self.believed_held is not None:
                 self._ease_off()
-            self.cell.backend.open_gripper()
+            holding = self.cell.backend.gripper_width()
+            if self.faults is None or not self.faults.valve_stuck(action):
+                self.cell.backend.open_gripper()
+            opened = self.cell.backend.gripper_width()
+            if self.believed_held is not None and opened < holding + MIN_RELEASE_OPENING:
+                # the robot's own width signal says the pads are still on the part: whatever the valve
+                # did, nothing was let go, so the part is still believed held (the next perception and
+                # plan start from a part in the hand, not from one in its slot)
+                self.events.append(
+                    {
+                        "event": "fingers stuck",
+                        "part": self.believed_held,
+                        "width_mm": opened * 1000,
+                        "held_mm": holding * 1000,
+                    }
+                )
+                return (
+                    f"the fingers did not open: {opened * 1000:.1f} mm after the valve opened on "
+                    f"{self.believed_held} held at {holding * 1000:.1f} mm"
+                )
             self.released, self.believed_held = self.believed_held, None
             return None
         grasp = self.cell.backend.close_gripper()

@@ -9,6 +9,7 @@
             has perceived it
     miss    the action's first perception loses the detection of its reference object
     noise   the action's first perception gets pose noise of VALUE mm / degrees (default 3)
+    stick   the valve does not open at the action's release: the fingers stay shut on the part
 
 The robot is never told: it has to notice from its own signals and fresh perception.
 """
@@ -24,7 +25,7 @@ from scipy.spatial.transform import Rotation
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, seen_as
 
-KINDS = {"jam": 5.0, "drop": 0.0, "nudge": 5.0, "miss": 0.0, "noise": 3.0}
+KINDS = {"jam": 5.0, "drop": 0.0, "nudge": 5.0, "miss": 0.0, "noise": 3.0, "stick": 0.0}
 
 
 class FaultError(ValueError):
@@ -129,6 +130,13 @@ class FaultInjector:
         angle = self.rng.uniform(-np.pi, np.pi)
         f.fired, f.detail = True, f"insertion target offset {f.value:g} mm toward {np.degrees(angle):.0f} deg"
         return np.array([np.cos(angle), np.sin(angle), 0.0]) * f.value / 1000
+
+    def valve_stuck(self, action: int) -> bool:
+        """Whether this release's valve stays shut (the executor then does not open the fingers)."""
+        f = self._due("stick", action)
+        if f:
+            f.fired, f.detail = True, "the valve stayed shut at the release: the fingers did not open"
+        return f is not None
 
     def after_lift(self, action: int, cell) -> None:
         f = self._due("drop", action)

@@ -69,7 +69,7 @@ class Work:
             _CACHE.update(frames=read_split(self.data, self.split, classes), predictor=Predictor(self.checkpoint))
         f, predictor = _CACHE["frames"][i], _CACHE["predictor"]
         rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
-        dets, _ = predictor.predict(rgb, f.K, f.T_cam_table)
+        dets, _ = predictor.predict(rgb, f.K, f.T_cam_table, roi_box=f.roi_box)
         aligner = EdgeAligner(rgb, f.K, f.T_cam_table)
         table_poses(predictor, dets, f.T_cam_table, aligner=aligner)
         T_table_cam = np.linalg.inv(f.T_cam_table)
@@ -108,7 +108,7 @@ def picture(data: Path, split: str, checkpoint: str, index: int, path: Path) -> 
     predictor = Predictor(checkpoint)
     f = read_split(data, split, class_info(data))[index]
     rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
-    dets, _ = predictor.predict(rgb, f.K, f.T_cam_table)
+    dets, _ = predictor.predict(rgb, f.K, f.T_cam_table, roi_box=f.roi_box)
     dets = [d for d in dets if d.score >= predictor.preset.score_threshold]
     names = list(predictor.classes.names)
     sizes = model_sizes(names)

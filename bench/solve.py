@@ -111,6 +111,8 @@ def classify(record: dict) -> str | None:
         return "pose error -> grasp miss"
     if "jammed" in events:
         return "jam at insertion"
+    if "fingers stuck" in events:
+        return "fingers stuck at release"
     if record["status"] == "unsolvable" and record.get("first_look"):
         # the same seeded tasks all plan from simulator truth (the oracle run), so here the perceived
         # start state is what has no plan: a button seen lying down or in the wrong place

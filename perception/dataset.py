@@ -22,7 +22,7 @@ from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES
 from perception import bop
 from perception.backgrounds import Background
 from perception.placement import PlacementConfig, PlacementLog, place_objects
-from perception.render import ObjectRenderer, full_mask, random_light, window_of
+from perception.render import ObjectRenderer, full_mask, random_light, silhouette_px, window_of
 from perception.visibility import face_readable
 
 OBJECT_SETS = {
@@ -203,6 +203,7 @@ def label_objects(poses: dict, labels: dict, visible_of: dict, k) -> tuple[list[
                 "full": full,
                 "visible": visible,
                 "window": w,
+                "silhouette_px": silhouette_px(name, cam, k),
             }
         )
     return objects, unknown
@@ -268,13 +269,15 @@ def write_image(out: Path, split: str, scene: int, im: int, result: dict) -> dic
         gts.append(bop.gt_entry(obj["label"], np.array(obj["pose"])))
         x0, y0, x1, y1 = obj["window"]  # both masks lie inside it: count and box on the crop
         full, visible = obj["full"][y0:y1, x0:x1], obj["visible"][y0:y1, x0:x1]
-        n_all, n_vis = int(np.count_nonzero(full)), int(np.count_nonzero(visible))
+        n_in, n_vis = int(np.count_nonzero(full)), int(np.count_nonzero(visible))
+        # BOP's counts: the whole silhouette (beyond the image border too), the part of it in the image
+        n_all = max(n_in, obj.get("silhouette_px", n_in))
         infos.append(
             {
                 "bbox_obj": _shift(bop.bbox(full), x0, y0),
                 "bbox_visib": _shift(bop.bbox(visible), x0, y0),
                 "px_count_all": n_all,
-                "px_count_valid": n_all,
+                "px_count_valid": n_in,
                 "px_count_visib": n_vis,
                 "visib_fract": n_vis / n_all if n_all else 0.0,
             }

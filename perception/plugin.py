@@ -46,6 +46,9 @@ class Observation:
     marker_pose: np.ndarray | None = None
     # every marker the scene file declares, the table's first: (id, black side m, world pose)
     markers: tuple = ()
+    # where the cell lets parts lie, ((x0, x1), (y0, y1)) m in the table marker's frame: a fact of the
+    # layout, so a network that crops to a region frames the cell's, not the one it was trained on
+    workspace: tuple | None = None
 
 
 class TruthSource(Protocol):

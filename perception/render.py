@@ -47,19 +47,42 @@ def random_light(rng: np.random.Generator) -> Light:
 
 def full_mask(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> np.ndarray:
     """Pixels the object covers when nothing occludes it (boolean image)."""
+    mask = np.zeros((k.height, k.width), np.uint8)
+    _fill_silhouette(mask, name, camera_to_object, k, (0, 0))
+    return mask.astype(bool)
+
+
+def silhouette_px(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> int:
+    """Pixels of the object's whole silhouette, inside the image or not: BOP's px_count_all, which
+    makes a part cut by the image border count as partly hidden (its visib_fract below 1)."""
+    v = catalogues.mesh(name).vertices @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
+    if np.any(v[:, 2] <= 1e-3):
+        return 0
+    uv = k.project(v)
+    # bounded: a part so close that its silhouette spans several images is not one a camera sees
+    lo = np.maximum(np.floor(uv.min(0)) - 1, [-2 * k.width, -2 * k.height]).astype(int)
+    hi = np.minimum(np.ceil(uv.max(0)) + 2, [3 * k.width, 3 * k.height]).astype(int)
+    size = hi - lo
+    if np.any(size <= 0):
+        return 0
+    mask = np.zeros((size[1], size[0]), np.uint8)
+    _fill_silhouette(mask, name, camera_to_object, k, (int(lo[0]), int(lo[1])))
+    return int(np.count_nonzero(mask))
+
+
+def _fill_silhouette(mask: np.ndarray, name: str, camera_to_object: np.ndarray, k: Intrinsics, origin) -> None:
+    """Draw the object's silhouette into `mask`, whose pixel (0, 0) is image pixel `origin`."""
     mesh = catalogues.mesh(name)
     v = mesh.vertices @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
-    mask = np.zeros((k.height, k.width), np.uint8)
     if np.any(v[:, 2] <= 1e-3):
-        return mask.astype(bool)
-    uv = np.round(k.project(v) * 4).astype(np.int32)  # 2 bits of sub-pixel precision
+        return
+    uv = np.round((k.project(v) - origin) * 4).astype(np.int32)  # 2 bits of sub-pixel precision
     # A closed surface's silhouette is the union of its faces turned toward the camera: the other
     # half need not be drawn.
     a, b, c = (v[mesh.faces[:, i]] for i in range(3))
     front = np.einsum("ij,ij->i", np.cross(b - a, c - a), a) < 0
     for tri in uv[mesh.faces[front]]:  # one by one: fillPoly on many overlapping polygons fills by parity
         cv2.fillConvexPoly(mask, tri, 1, lineType=cv2.LINE_8, shift=2)
-    return mask.astype(bool)
 
 
 def window_of(poses: dict[str, np.ndarray], k: Intrinsics, margin: int = 4) -> tuple[int, int, int, int] | None:

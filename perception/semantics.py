@@ -192,7 +192,7 @@ def network_located(predictor, frame, variants=("edges",)) -> dict[str, list]:
     from perception.refine import EdgeAligner
 
     rgb = cv2.cvtColor(cv2.imread(str(frame.rgb_path)), cv2.COLOR_BGR2RGB)
-    dets, _ = predictor.predict(rgb, frame.K, frame.T_cam_table)
+    dets, _ = predictor.predict(rgb, frame.K, frame.T_cam_table, roi_box=frame.roi_box)
     out = {}
     for v in variants:
         aligner = EdgeAligner(rgb, frame.K, frame.T_cam_table) if v == "edges" else None

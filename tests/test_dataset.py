@@ -4,6 +4,7 @@ BOP output checked against its own masks, skipped photos, resume."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -116,9 +117,31 @@ def test_bop_files_parse_agree_and_masks_hold_the_projected_model(dataset):
                     inside = (uv[:, 0] >= 0) & (uv[:, 0] < mask.shape[1]) & (uv[:, 1] >= 0) & (uv[:, 1] < mask.shape[0])
                     hits = mask[uv[inside, 1], uv[inside, 0]]
                     assert hits.mean() > 0.95, (scene, im, name)
-                    assert gi["px_count_all"] == int(mask.sum()) and 0 <= gi["visib_fract"] <= 1
+                    # BOP's counts: the silhouette in the image, and all of it (the border cuts some parts)
+                    assert gi["px_count_valid"] == int(mask.sum()) <= gi["px_count_all"]
+                    assert 0 <= gi["visib_fract"] <= gi["px_count_valid"] / gi["px_count_all"] + 1e-9
     assert images == 10
     assert (out / "preview.png").exists() and (out / "dataset.json").exists()
+
+
+def test_a_part_cut_by_the_image_border_counts_as_partly_hidden(empty_cell):
+    """BOP's visib_fract is of the whole silhouette, so a board half out of the picture is half visible
+    (and a target an evaluation may ignore), not wholly visible because all of what is in it is seen."""
+    from perception.render import full_mask, silhouette_px
+
+    k = empty_cell.scene.camera.intrinsics
+    facing = np.diag([1.0, -1.0, -1.0, 1.0])  # the board's top toward the camera
+    z = 0.4
+    inside, cut = facing.copy(), facing.copy()
+    inside[:3, 3] = (0.0, 0.0, z)
+    cut[:3, 3] = (-k.cx * z / k.fx, 0.0, z)  # its centre on the image's left border
+    whole = silhouette_px("board3", inside, k)
+    assert whole == int(full_mask("board3", inside, k).sum()) > 1000
+    in_view = int(full_mask("board3", cut, k).sum())
+    assert 0.4 < in_view / silhouette_px("board3", cut, k) < 0.6
+    # all of it: what a camera with the same lens and a sensor twice as wide, extending to the left, sees
+    wider = replace(k, width=2 * k.width, cx=k.cx + k.width)
+    assert silhouette_px("board3", cut, k) == int(full_mask("board3", cut, wider).sum())
 
 
 def test_a_killed_run_resumes_to_the_same_dataset(tmp_path, backgrounds, dataset):

@@ -78,6 +78,16 @@ def test_dropped_button_is_picked_again_or_reported_unpickable():
         assert "is_on_table(red_button)" not in truth
 
 
+def test_fingers_that_do_not_open_are_noticed_from_their_width_and_the_release_retried():
+    """A release the width signal says did not happen is a failed action, not a part let go: the part
+    is still in the hand, and the next plan starts from there."""
+    r, truth = run("stick@2")
+    stuck = next(e for e in r.events if e["event"] == "fingers stuck")
+    assert stuck["part"] == "red_button" and stuck["width_mm"] < stuck["held_mm"] + 2
+    assert any("did not open" in e["detail"] for e in r.log if e["status"] == "FAILURE")
+    assert r.success and r.replans >= 1 and "is_button_in_slot(red_button, board3_slot2)" in {str(a) for a in truth}
+
+
 def test_button_on_its_side_is_reported_not_pickable():
     scene = {**SCENE, "objects": {**SCENE["objects"], "red_button": {"xy": [0.36, -0.01], "resting": "side"}}}
     spec = parse_scene(scene)

@@ -20,8 +20,15 @@ from perception.backgrounds import capture  # noqa: E402
 from perception.dataset import DatasetConfig, generate  # noqa: E402
 from perception.metrics import add, adi, average_precision, match_detections  # noqa: E402
 from perception.placement import PlacementConfig  # noqa: E402
-from perception.posenet.data import SCALE_RANGE, PoseDataset, class_info, collate, read_split  # noqa: E402
-from perception.posenet.geometry import Warp, project, roi_warp  # noqa: E402
+from perception.posenet.data import (  # noqa: E402
+    SCALE_RANGE,
+    PoseDataset,
+    class_info,
+    collate,
+    read_split,
+    region_box,
+)
+from perception.posenet.geometry import Warp, box_corners, project, roi_warp  # noqa: E402
 from perception.posenet.loss import posenet_loss  # noqa: E402
 from perception.posenet.model import PoseNet  # noqa: E402
 from perception.posenet.presets import PRESETS  # noqa: E402
@@ -146,6 +153,10 @@ def test_training_writes_checkpoints_that_load_weights_only_and_resumes(run, tmp
     assert not part["finished"] and torch.load(tmp_path / "r" / "last.pt", weights_only=True)["state"]["batch"] == 1
     rest = train(cfg, tmp_path / "r", log=lambda *_: None)
     assert rest["finished"] and rest["epochs_done"] == 2
+    # a finished run given more epochs goes on from its last epoch, not from the start
+    more = train(TrainConfig(**{**cfg.__dict__, "epochs": 3}), tmp_path / "r", log=lambda *_: None)
+    assert more["finished"] and more["epochs_done"] == 3
+    assert [h["epoch"] for h in json.loads((tmp_path / "r" / "history.json").read_text())] == [1, 2, 3]
     with pytest.raises(ValueError, match="other settings"):
         train(TrainConfig(**{**cfg.__dict__, "lr": 1e-3}), tmp_path / "r", log=lambda *_: None)
 
@@ -341,6 +352,40 @@ class _NoTruth:
 
     def __getattr__(self, item):
         raise AssertionError(f"posenet asked the simulator for {item!r}")
+
+
+def _framed(warp: list, K, T_cam_table, box) -> tuple[np.ndarray, np.ndarray]:
+    px = project(K, T_cam_table, box_corners(box))
+    px = np.c_[px, np.ones(len(px))] @ np.asarray(warp).T
+    return px[:, :2].min(0), px[:, :2].max(0)
+
+
+def test_a_network_that_crops_frames_the_setups_region_not_the_one_it_learned(run, data):
+    """The crop is what keeps parts at the scale the network learned whatever the camera's distance,
+    but only if it frames where the parts are: a dataset's own region, the cell's workspace."""
+    from perception.plugin import Observation
+    from perception.posenet.predict import Predictor
+
+    out, _, _ = run
+    predictor = Predictor(out / "model.pt")
+    f = read_split(data, "test", predictor.classes)[0]
+    assert f.roi_box == region_box(CELL_REGION.x, CELL_REGION.y) == predictor.roi_box
+    rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path)), cv2.COLOR_BGR2RGB)
+    around_marker = ((-0.16, 0.16), (-0.16, 0.16))
+    h, w = predictor.preset.input_hw
+    for box in (predictor.roi_box, region_box(*around_marker)):
+        _, timing = predictor.predict(rgb, f.K, f.T_cam_table, roi_box=box)
+        lo, hi = _framed(timing["warp"], f.K, f.T_cam_table, box)
+        assert np.all(lo > -2) and hi[0] < w + 2 and hi[1] < h + 2  # all of the region in the input
+        assert max((hi[0] - lo[0]) / w, (hi[1] - lo[1]) / h) > 0.9  # and filling it
+    with Cell(SceneSpec(seed=0, placements=())) as cell:
+        frame = cell.render()
+        seen = dict(image=frame.rgb, intrinsics=cell.scene.camera.intrinsics, camera_pose=cell.camera_pose)
+    plugin = PosenetPerception(out / "model.pt")
+    plugin.perceive(Observation(inventory=(), workspace=around_marker, **seen))
+    last = plugin.last
+    lo, hi = _framed(last["timing"]["warp"], last["intrinsics"].K, last["marker_camera"], region_box(*around_marker))
+    assert np.all(lo > -2) and max((hi[0] - lo[0]) / w, (hi[1] - lo[1]) / h) > 0.9
 
 
 def test_posenet_sees_only_the_observation(run):

@@ -108,15 +108,24 @@ def class_info(root: Path) -> ClassInfo:
     )
 
 
-def roi_box(root: Path) -> tuple:
-    """The table-frame box objects were placed in, padded: ((x0, x1), (y0, y1), (z0, z1)) in m."""
-    meta = json.loads((Path(root) / "dataset.json").read_text())
-    pl = meta["config"]["placement"]
+def region_box(x: tuple[float, float], y: tuple[float, float]) -> tuple:
+    """The box the roi preset frames for parts placed with centres in x by y (table frame, m): padded
+    by what parts overhang their centres and tall enough for the tallest. The region is the setup's,
+    not the network's: framing the setup's region keeps parts at the scale the network learned
+    whatever the camera's distance (the depth head predicts depth per focal length, so a crop's zoom
+    is told to it through the intrinsics)."""
     return (
-        (pl["x"][0] - ROI_PAD, pl["x"][1] + ROI_PAD),
-        (pl["y"][0] - ROI_PAD, pl["y"][1] + ROI_PAD),
+        (x[0] - ROI_PAD, x[1] + ROI_PAD),
+        (y[0] - ROI_PAD, y[1] + ROI_PAD),
         (0.0, ROI_HEIGHT),
     )
+
+
+def roi_box(root: Path) -> tuple:
+    """The region a dataset placed its objects in, as `region_box`: ((x0, x1), (y0, y1), (z0, z1)) m."""
+    meta = json.loads((Path(root) / "dataset.json").read_text())
+    pl = meta["config"]["placement"]
+    return region_box(tuple(pl["x"]), tuple(pl["y"]))
 
 
 @dataclass
@@ -135,6 +144,7 @@ class Frame:
     instances: list[Instance]
     scene: int
     im: int
+    roi_box: tuple | None = None  # the region its dataset placed parts in (`region_box`)
 
 
 def read_split(root: Path, split: str, classes: ClassInfo) -> list[Frame]:
@@ -145,6 +155,7 @@ def read_split(root: Path, split: str, classes: ClassInfo) -> list[Frame]:
             f"{root}: no {split}/ split (found: {', '.join(sorted(p.name for p in root.iterdir() if p.is_dir()))})"
         )
     index = {oid: i for i, oid in enumerate(classes.obj_ids)}
+    region = roi_box(root) if (root / "dataset.json").is_file() else None
     frames = []
     for scene_dir in sorted(p for p in folder.iterdir() if p.is_dir()):
         cams, gts, infos = bop.read_scene(scene_dir)
@@ -171,6 +182,7 @@ def read_split(root: Path, split: str, classes: ClassInfo) -> list[Frame]:
                     inst,
                     int(scene_dir.name),
                     int(im),
+                    region,
                 )
             )
     return frames

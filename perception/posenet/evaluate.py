@@ -109,7 +109,7 @@ def evaluate(
     def images():
         for f in frames:
             rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
-            yield Scored(rgb, f.K, f.T_cam_table, f.instances, f.scene, f.im)
+            yield Scored(rgb, f.K, f.T_cam_table, f.instances, f.scene, f.im, f.roi_box)
 
     metrics = evaluate_images(predictor, images(), Path(out), overlays, split, total=len(frames))
     metrics.update({"data": str(data), "split": split, "checkpoint": str(checkpoint)})
@@ -127,6 +127,7 @@ class Scored:
     instances: list
     scene: int
     im: int
+    roi_box: tuple | None = None  # the setup's region (`data.region_box`); None: the network's own
 
 
 def evaluate_images(
@@ -197,7 +198,7 @@ def score_image(
     classes = predictor.classes
     csv = []
     t0 = time.perf_counter()
-    dets, timing = predictor.predict(f.rgb, f.K, f.T_cam_table, score_threshold)
+    dets, timing = predictor.predict(f.rgb, f.K, f.T_cam_table, score_threshold, f.roi_box)
     labels = [d.label for d in dets]
     acted = labels
     if f.T_cam_table is not None:
@@ -313,7 +314,7 @@ def tilt_calibration(predictor: Predictor, data: Path, split: str = "val", limit
     seen: dict[str, list[float]] = {}
     for f in tqdm(frames, desc="tilt calibration", mininterval=2.0):
         rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
-        dets, _ = predictor.predict(rgb, f.K, f.T_cam_table)
+        dets, _ = predictor.predict(rgb, f.K, f.T_cam_table, roi_box=f.roi_box)
         T_table_cam = np.linalg.inv(f.T_cam_table)
         for inst in f.instances:
             name = predictor.classes.names[inst.cls]

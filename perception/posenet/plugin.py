@@ -30,6 +30,7 @@ from perception import lens
 from perception.aruco import MarkerNotFoundError, detect, detect_table, find_markers
 from perception.faces import FaceReading, read_face
 from perception.plugin import Detection, Observation, Perception, TruthSource
+from perception.posenet.data import region_box
 from perception.refine import EdgeAligner, edge_fields
 from perception.visibility import face_visible
 
@@ -512,7 +513,8 @@ class PosenetPerception(Perception):
                 raise ValueError(f"posenet cannot frame the table: {exc}") from exc
             T_cam_table, marker_seen, seen_markers = last.T_cam_table, False, []
         acting = self.predictor.preset.score_threshold if self.score_threshold is None else self.score_threshold
-        found, timing = self.predictor.predict(image, K, T_cam_table, min(acting, RECALL_FLOOR))
+        region = region_box(*observation.workspace) if observation.workspace else None
+        found, timing = self.predictor.predict(image, K, T_cam_table, min(acting, RECALL_FLOOR), region)
         # before the prior, which seats buttons on the boards it is given and aligns one board per name
         T_table_cam = np.linalg.inv(T_cam_table)
         on_marker = [on_seen_marker(d.t, T_table_cam, seen_markers) for d in found]

@@ -76,13 +76,15 @@ class Predictor:
         self.config = cfg
         self.engine = make_engine(engine, self.model, self.preset.input_hw, path)
 
-    def warp(self, image_hw, K: np.ndarray, T_cam_table: np.ndarray | None) -> Warp:
+    def warp(self, image_hw, K: np.ndarray, T_cam_table: np.ndarray | None, roi_box: tuple | None = None) -> Warp:
+        """`roi_box`: the setup's region (`data.region_box`); by default the one the network was
+        trained on, which is right only where parts lie where they lay in its training images."""
         if self.preset.roi:
             if T_cam_table is None:
                 raise ValueError(
                     "this posenet crops the table's region: it needs the camera-to-table transform (marker)"
                 )
-            return roi_warp(K, T_cam_table, self.roi_box, self.preset.input_hw)
+            return roi_warp(K, T_cam_table, roi_box or self.roi_box, self.preset.input_hw)
         return frame_warp(K, image_hw, self.preset.input_hw)
 
     @torch.inference_mode()
@@ -92,9 +94,10 @@ class Predictor:
         K: np.ndarray,
         T_cam_table: np.ndarray | None = None,
         score_threshold: float | None = None,
+        roi_box: tuple | None = None,
     ) -> tuple[list[PoseDetection], dict]:
         t0 = time.perf_counter()
-        warp = self.warp(image_rgb.shape[:2], K, T_cam_table)
+        warp = self.warp(image_rgb.shape[:2], K, T_cam_table, roi_box)
         x = to_tensor_layout(warp.image(image_rgb, self.preset.input_hw))[None]
         K2 = torch.from_numpy(warp.K(K)).float()
         t1 = time.perf_counter()

@@ -151,10 +151,10 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
     last = out / "last.pt"
     if last.exists():
         ckpt = torch.load(last, map_location=dev, weights_only=True)
-        if ckpt["config"]["train"] | {"time_budget_s": None, "workers": None} != asdict(cfg) | {
-            "time_budget_s": None,
-            "workers": None,
-        }:
+        # what may change between sittings: the time budget, the loader's workers, and the number of
+        # epochs (a finished run given more goes on with its optimiser and schedule where they were)
+        free = {"time_budget_s": None, "workers": None, "epochs": None}
+        if ckpt["config"]["train"] | free != asdict(cfg) | free:
             raise ValueError(f"{out} holds a run with other settings; use a new --out or the same arguments")
         model.load_state_dict(ckpt["model"])
         opt.load_state_dict(ckpt["optimizer"])

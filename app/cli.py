@@ -363,6 +363,11 @@ def cmd_perceive(args) -> int:
         if bgr is None:
             raise PerceptionError(f"{args.image}: not a readable image (JPEG, PNG, ...)")
         photos = [(Path(args.image), cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), Path(args.out))]
+    # where the parts may lie on this table: the crop the network sees (default: where it was trained)
+    workspace = None
+    if args.region:
+        region = _region(args.region)
+        workspace = (tuple(region.x), tuple(region.y))
     for path, rgb, out in photos:
         try:
             result = perceive_photo(
@@ -372,6 +377,7 @@ def cmd_perceive(args) -> int:
                 Path(args.checkpoint) if args.checkpoint else None,
                 args.marker_id,
                 args.marker_size,
+                workspace,
             )
         except (PhotoError, FileNotFoundError) as exc:
             raise PerceptionError(f"{path}: {exc}") from exc
@@ -564,7 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="KIND@STEP[:VALUE]",
-        help="inject a fault (repeatable): jam, drop, nudge, miss or noise at the STEP-th plan action",
+        help="inject a fault (repeatable): jam, drop, nudge, miss, noise or stick at the STEP-th plan action",
     )
     p.set_defaults(func=cmd_solve)
 
@@ -669,6 +675,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="perceived", help="output folder (default ./perceived)")
     p.add_argument("--marker-id", type=int, default=0)
     p.add_argument("--marker-size", type=float, default=0.06, help="marker black side, m")
+    p.add_argument(
+        "--region",
+        help="where parts may lie, in the marker frame: marker (+-16 cm), cell (the cell's workspace) or "
+        "x0,x1,y0,y1 (m); default: the region the checkpoint was trained on",
+    )
     p.set_defaults(func=cmd_perceive)
 
     p = sub.add_parser(

@@ -1,6 +1,6 @@
 """Fault benchmark: one injected fault per episode, seeded; how often the loop recovers.
 
-Usage: python bench/faults.py [--scenes 50] [--kinds jam drop nudge miss noise] [--workers 1] [--resume]
+Usage: python bench/faults.py [--scenes 50] [--kinds jam drop nudge miss noise stick] [--workers 1] [--resume]
 Each episode is an `insert_one` task (bench/solve.py) on oracle perception with one fault: jam@2,
 drop@1, nudge@1 (5 cm), miss@2, noise@1 (3 mm / 3 deg). About 10 s an episode on one core here: the
 default 5 x 50 episodes take about 45 minutes on one worker.
@@ -19,7 +19,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.common import machine, parser, run_scenes, write_json  # noqa: E402
 
-FAULTS = {"jam": "jam@2", "drop": "drop@1", "nudge": "nudge@1", "miss": "miss@2", "noise": "noise@1:3"}
+FAULTS = {
+    "jam": "jam@2",
+    "drop": "drop@1",
+    "nudge": "nudge@1",
+    "miss": "miss@2",
+    "noise": "noise@1:3",
+    "stick": "stick@2",
+}
 
 
 class Episode:

@@ -57,7 +57,10 @@ def perceive_photo(
     checkpoint: Path | None = None,
     marker_id: int = 0,
     marker_size: float = 0.06,
+    workspace: tuple | None = None,
 ) -> PhotoResult:
+    """`workspace`: ((x0, x1), (y0, y1)) m in the marker frame where parts may lie (the network's crop);
+    None: the region its training images placed them in."""
     from perception.aruco import MarkerNotFoundError, detect
     from perception.plugin import Observation
     from perception.posenet.plugin import PosenetPerception
@@ -75,7 +78,12 @@ def perceive_photo(
     inventory = tuple(OBJECT_SETS[objects])
     # the table (marker) frame is the world here: the marker sits at its origin, the camera where it says
     obs = Observation(
-        inventory=inventory, image=rgb, intrinsics=target, camera_pose=np.linalg.inv(T_cam_table), marker_pose=np.eye(4)
+        inventory=inventory,
+        image=rgb,
+        intrinsics=target,
+        camera_pose=np.linalg.inv(T_cam_table),
+        marker_pose=np.eye(4),
+        workspace=workspace,
     )
     dets = plugin.perceive(obs)
     state = SceneManager(inventory).state(dets) if objects == "buttons" else frozenset()

@@ -64,6 +64,12 @@ def test_perceive_writes_detections_predicates_and_an_overlay(photo, capsys):
     for d in boards:  # the boards are the largest parts: each one found lies near its true place
         err = np.linalg.norm(np.asarray(d["pose_camera"])[:3, 3] - truth[d["name"]][:3, 3])
         assert err < 0.03, (d["name"], err)
+    # the shipped net was trained on the cell's workspace: naming it is naming the default crop
+    named = folder / "out_cell"
+    argv = ["perceive", str(folder / "photo.jpg"), "--calibration", str(folder / "calib.json"), "--region", "cell"]
+    assert main([*argv, "--out", str(named)]) == 0
+    again = json.loads((named / "detections.json").read_text())["detections"]
+    assert [d["name"] for d in again] == [d["name"] for d in data["detections"]]
 
 
 def test_perceive_refuses_a_photo_without_marker_and_a_missing_calibration(photo, tmp_path, capsys):
@@ -74,3 +80,6 @@ def test_perceive_refuses_a_photo_without_marker_and_a_missing_calibration(photo
     assert "marker" in capsys.readouterr().err
     assert main(["perceive", str(blank), "--out", str(tmp_path)]) == 2
     assert "--calibration" in capsys.readouterr().err
+    calib = str(folder / "calib.json")
+    assert main(["perceive", str(blank), "--calibration", calib, "--region", "the table", "--out", str(tmp_path)]) == 2
+    assert "--region 'the table'" in capsys.readouterr().err

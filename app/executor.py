@@ -22,6 +22,7 @@ from perception.plugin import Detection, Observation, Perception
 from perception.scene import MIN_HELD_WIDTH, SceneManager
 from skills.ik import UnreachableError
 from skills.motion import CollisionError
+from skills.robot_model import FINGER_STROKE
 
 
 def retarget(ref_pose: np.ndarray, relative: np.ndarray, symmetric: bool, world_yaw: float) -> np.ndarray:
@@ -66,6 +67,7 @@ def observe(cell: Cell, with_image: bool = True, believed_held: str | None = Non
 
 
 MIN_RELEASE_OPENING = 0.002  # m: fingers that open less than this from the part's width are still on it
+OPEN_WIDTH = 2 * FINGER_STROKE  # m: the fingers' full opening
 JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
 RETREAT = 0.05  # m straight up after a jam, before anything else moves
 SEARCH_RADII = (0.0008, 0.0016, 0.0024, 0.0032)  # m: spiral rings tried after a jam (chamfer 1.5 mm)
@@ -101,6 +103,9 @@ class CellExecutor:
 
     # -- perception ---------------------------------------------------------------------------
     def observation(self, with_image: bool) -> Observation:
+        if self.believed_held is not None and self.cell.backend.gripper_width() >= OPEN_WIDTH - MIN_RELEASE_OPENING:
+            # fingers wide open hold nothing, whatever the last release said (one that stuck and came free)
+            self.released, self.believed_held = self.believed_held, None
         return observe(self.cell, with_image, self.believed_held)
 
     def go_to_perceive_pose(self) -> None:
@@ -275,7 +280,8 @@ class CellExecutor:
             if self.faults is None or not self.faults.valve_stuck(action):
                 self.cell.backend.open_gripper()
             opened = self.cell.backend.gripper_width()
-            if self.believed_held is not None and opened < holding + MIN_RELEASE_OPENING:
+            shut = opened < holding + MIN_RELEASE_OPENING and opened < OPEN_WIDTH - MIN_RELEASE_OPENING
+            if self.believed_held is not None and shut:
                 # the robot's own width signal says the pads are still on the part: whatever the valve
                 # did, nothing was let go, so the part is still believed held (the next perception and
                 # plan start from a part in the hand, not from one in its slot)

@@ -172,7 +172,9 @@ def episode(job: tuple[int, str, float], perception: str = "oracle", checkpoint:
         "sim_s": report.sim_seconds,
         "picks": picks,
         "inserts": inserts,
-        "events": [e for e in report.events if e["event"] in ("grasp miss", "lost grasp", "jammed", "refused")],
+        "events": [
+            e for e in report.events if e["event"] in ("grasp miss", "lost grasp", "jammed", "fingers stuck", "refused")
+        ],
         "first_look": look,
     }
 

@@ -42,6 +42,11 @@ def retarget(ref_pose: np.ndarray, relative: np.ndarray, symmetric: bool, world_
     return ref_pose @ P.make(rotation=P.rot_z(turn)) @ relative
 
 
+def _wide_open(width: float) -> bool:
+    """Fingers this open hold nothing: within MIN_RELEASE_OPENING of their full stroke."""
+    return width >= OPEN_WIDTH - MIN_RELEASE_OPENING
+
+
 def _height_above(target: np.ndarray, reached: np.ndarray) -> float:
     """How far short of `target` the tool stopped along its own axis (tool z points into the part)."""
     return float(-(P.inverse(target) @ reached)[2, 3])
@@ -103,7 +108,7 @@ class CellExecutor:
 
     # -- perception ---------------------------------------------------------------------------
     def observation(self, with_image: bool) -> Observation:
-        if self.believed_held is not None and self.cell.backend.gripper_width() >= OPEN_WIDTH - MIN_RELEASE_OPENING:
+        if self.believed_held is not None and _wide_open(self.cell.backend.gripper_width()):
             # fingers wide open hold nothing, whatever the last release said (one that stuck and came free)
             self.released, self.believed_held = self.believed_held, None
         return observe(self.cell, with_image, self.believed_held)
@@ -205,6 +210,8 @@ class CellExecutor:
             self.events.append({"event": "refused", "label": label, "why": str(exc)})
             return str(exc)
         self.events.append({"event": "move", "label": label, "error_mm": result.position_error * 1000})
+        if guarded:  # the held part ended on (or over) its seat: let go, it is eased off first
+            self.set_down = ref
         if guarded and result.stopped_early:
             above = _height_above(target, result.reached)
             if above > JAM_HEIGHT:
@@ -212,16 +219,13 @@ class CellExecutor:
                 found = self._search_hole(target, label, ref)
                 if found is not None:
                     self.events.append({"event": "found the hole", "label": label, "offset_mm": found * 1000})
-                    self.set_down = ref
                     return None
+                self.set_down = None  # backed off: the part hangs in the air
                 stuck = self._back_off("retreat from jam", ref)
                 return f"{label}: jammed {above * 1000:.1f} mm above the seat with {force:.0f} N on the wrist{stuck}"
-            self.set_down = ref
             return None  # stopped on its seat: the force is the seat pushing back
         if step.mode == "linear" and not descending and self.believed_held is not None and self.faults is not None:
             self.faults.after_lift(action, self.cell)
-        if guarded:
-            self.set_down = ref
         if not result.ok:
             return (
                 f"{label}: ended {result.position_error * 1000:.1f} mm / "
@@ -280,8 +284,7 @@ class CellExecutor:
             if self.faults is None or not self.faults.valve_stuck(action):
                 self.cell.backend.open_gripper()
             opened = self.cell.backend.gripper_width()
-            shut = opened < holding + MIN_RELEASE_OPENING and opened < OPEN_WIDTH - MIN_RELEASE_OPENING
-            if self.believed_held is not None and shut:
+            if self.believed_held is not None and opened < holding + MIN_RELEASE_OPENING and not _wide_open(opened):
                 # the robot's own width signal says the pads are still on the part: whatever the valve
                 # did, nothing was let go, so the part is still believed held (the next perception and
                 # plan start from a part in the hand, not from one in its slot)

@@ -68,7 +68,6 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
     from app.cell import Cell
     from app.executor import observe
     from app.judge import truth_state
-    from app.scene import cell_region
     from perception.posenet.data import region_box
     from perception.posenet.evaluate import POINTS, Scored, score_image
     from perception.scene import SceneManager
@@ -90,7 +89,7 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
             truth_instances(cell, classes, T_cam_world),
             seed,
             0,
-            region_box(*cell_region()),  # the cell's workspace, whatever region the network learned
+            region_box(*obs.workspace),  # the cell's workspace, whatever region the network learned
         )
         scored = score_image(plugin.predictor, f, classes.points(POINTS, seed=1).astype(float))
         marker_truth = T_cam_world @ cell.marker_pose()

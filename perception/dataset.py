@@ -271,7 +271,7 @@ def write_image(out: Path, split: str, scene: int, im: int, result: dict) -> dic
         full, visible = obj["full"][y0:y1, x0:x1], obj["visible"][y0:y1, x0:x1]
         n_in, n_vis = int(np.count_nonzero(full)), int(np.count_nonzero(visible))
         # BOP's counts: the whole silhouette (beyond the image border too), the part of it in the image
-        n_all = max(n_in, obj.get("silhouette_px", n_in))
+        n_all = max(n_in, obj["silhouette_px"])  # the render's in-image count can exceed the rasteriser's
         infos.append(
             {
                 "bbox_obj": _shift(bop.bbox(full), x0, y0),

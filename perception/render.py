@@ -48,15 +48,17 @@ def random_light(rng: np.random.Generator) -> Light:
 def full_mask(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> np.ndarray:
     """Pixels the object covers when nothing occludes it (boolean image)."""
     mask = np.zeros((k.height, k.width), np.uint8)
-    _fill_silhouette(mask, name, camera_to_object, k, (0, 0))
+    v = _camera_vertices(name, camera_to_object)
+    if v is not None:
+        _fill_silhouette(mask, name, v, k.project(v))
     return mask.astype(bool)
 
 
 def silhouette_px(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> int:
     """Pixels of the object's whole silhouette, inside the image or not: BOP's px_count_all, which
     makes a part cut by the image border count as partly hidden (its visib_fract below 1)."""
-    v = catalogues.mesh(name).vertices @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
-    if np.any(v[:, 2] <= 1e-3):
+    v = _camera_vertices(name, camera_to_object)
+    if v is None:
         return 0
     uv = k.project(v)
     # bounded: a part so close that its silhouette spans several images is not one a camera sees
@@ -66,22 +68,26 @@ def silhouette_px(name: str, camera_to_object: np.ndarray, k: Intrinsics) -> int
     if np.any(size <= 0):
         return 0
     mask = np.zeros((size[1], size[0]), np.uint8)
-    _fill_silhouette(mask, name, camera_to_object, k, (int(lo[0]), int(lo[1])))
+    _fill_silhouette(mask, name, v, uv - lo)
     return int(np.count_nonzero(mask))
 
 
-def _fill_silhouette(mask: np.ndarray, name: str, camera_to_object: np.ndarray, k: Intrinsics, origin) -> None:
-    """Draw the object's silhouette into `mask`, whose pixel (0, 0) is image pixel `origin`."""
-    mesh = catalogues.mesh(name)
-    v = mesh.vertices @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
-    if np.any(v[:, 2] <= 1e-3):
-        return
-    uv = np.round((k.project(v) - origin) * 4).astype(np.int32)  # 2 bits of sub-pixel precision
+def _camera_vertices(name: str, camera_to_object: np.ndarray) -> np.ndarray | None:
+    """The mesh's vertices in the camera frame, or None when any lies at or behind the camera."""
+    v = catalogues.mesh(name).vertices @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
+    return None if np.any(v[:, 2] <= 1e-3) else v
+
+
+def _fill_silhouette(mask: np.ndarray, name: str, v: np.ndarray, uv: np.ndarray) -> None:
+    """Draw the silhouette of the mesh whose camera-frame vertices are `v` into `mask`, at the mask's
+    pixels `uv` (one per vertex)."""
+    faces = catalogues.mesh(name).faces
+    px = np.round(uv * 4).astype(np.int32)  # 2 bits of sub-pixel precision
     # A closed surface's silhouette is the union of its faces turned toward the camera: the other
     # half need not be drawn.
-    a, b, c = (v[mesh.faces[:, i]] for i in range(3))
+    a, b, c = (v[faces[:, i]] for i in range(3))
     front = np.einsum("ij,ij->i", np.cross(b - a, c - a), a) < 0
-    for tri in uv[mesh.faces[front]]:  # one by one: fillPoly on many overlapping polygons fills by parity
+    for tri in px[faces[front]]:  # one by one: fillPoly on many overlapping polygons fills by parity
         cv2.fillConvexPoly(mask, tri, 1, lineType=cv2.LINE_8, shift=2)
 
 

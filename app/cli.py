@@ -131,7 +131,6 @@ def _teach_kinesthetic(args, perception):
 
 
 def cmd_solve(args) -> int:
-    import json
 
     from app.cell import Cell
     from app.solve import parse_goals, solve
@@ -193,7 +192,7 @@ def cmd_solve(args) -> int:
         from domains import atomic
 
         out = Path(args.report)
-        atomic.write_text(out, json.dumps(report.to_dict(), indent=2, default=float) + "\n")
+        atomic.write_json(out, report.to_dict())
         print(f"report: {out}")
     if args.record:
         print(f"episode: {args.record} (see it with: teachcell show {args.record})")
@@ -308,7 +307,7 @@ def cmd_train(args) -> int:
     from perception.posenet.train import TrainConfig, train
 
     cfg = TrainConfig(
-        data=str(args.data),
+        data=",".join(str(d) for d in args.data),
         preset=args.preset,
         epochs=args.epochs,
         batch=args.batch,
@@ -648,7 +647,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_dataset_renders)
 
     p = sub.add_parser("train", help="train a posenet preset on a BOP dataset (resumes when re-run)")
-    p.add_argument("--data", required=True, help="BOP dataset folder from `teachcell dataset generate`")
+    p.add_argument(
+        "--data",
+        required=True,
+        nargs="+",
+        help="BOP dataset folder(s) from `teachcell dataset generate`; several train one network on all "
+        "(same objects; each image cropped to its own set's region)",
+    )
     p.add_argument("--preset", default="lite", help="phi0 (512 px, thesis), lite (CPU, table ROI) or tiny (tests)")
     p.add_argument("--out", required=True, help="run folder: checkpoints, model.pt, history, training curve")
     p.add_argument("--epochs", type=int, default=40)

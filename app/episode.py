@@ -11,7 +11,6 @@ from a viewer camera beside the cell (`episode.gif`); the robot's commanded join
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import cv2
@@ -30,7 +29,7 @@ GIF_FPS = 5
 
 
 def _atomic_json(path: Path, data) -> None:
-    atomic.write_text(path, json.dumps(data, indent=2, default=float) + "\n")
+    atomic.write_json(path, data)
 
 
 class EpisodeRecorder:

@@ -19,6 +19,8 @@ from typing import Any
 
 from tqdm import tqdm
 
+from domains import atomic
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -32,10 +34,7 @@ def parser(description: str, scenes: int, workers: int = 1) -> argparse.Argument
 
 
 def write_json(path: Path, data: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=float) + "\n")
-    tmp.replace(path)
+    atomic.write_json(path, data)
 
 
 def run_scenes(

@@ -6,8 +6,10 @@ share one) and is renamed over the target, which the file system does in one ste
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
+from typing import Any
 
 
 def write_bytes(path: Path, data: bytes) -> None:
@@ -20,3 +22,8 @@ def write_bytes(path: Path, data: bytes) -> None:
 
 def write_text(path: Path, text: str) -> None:
     write_bytes(path, text.encode())
+
+
+def write_json(path: Path, data: Any, indent: int | None = 2) -> None:
+    """JSON the way every report here is written: numpy scalars as numbers, a closing newline."""
+    write_text(path, json.dumps(data, indent=indent, default=float) + "\n")

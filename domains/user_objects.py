@@ -193,7 +193,7 @@ def add_object(
         "size_mm": (mesh.extents * 1000).round(3).tolist(),
         "rests": [{"name": n, "pose": list(p), "probability": prob} for n, p, prob in spec.rests],
     }
-    atomic.write_bytes(folder / "object.json", (json.dumps(record, indent=2) + "\n").encode())
+    atomic.write_json(folder / "object.json", record)
     _load_record.cache_clear()
     return spec
 

@@ -60,7 +60,7 @@ atomic_write_bytes = atomic.write_bytes
 
 
 def atomic_write_json(path: Path, data) -> None:
-    atomic_write_bytes(path, (json.dumps(data, indent=1) + "\n").encode())
+    atomic.write_json(path, data, indent=1)  # BOP's files: one space an indent keeps them small
 
 
 def atomic_write_png(path: Path, image: np.ndarray) -> None:

@@ -241,7 +241,7 @@ class RecordRobot:
             },
             "gripper_events": self.events,
         }
-        atomic.write_text(self.out / "episode.json", json.dumps(meta, indent=2) + "\n")
+        atomic.write_json(self.out / "episode.json", meta)
 
 
 def read_record(folder: str | Path) -> tuple[np.ndarray, dict]:

@@ -37,14 +37,18 @@ from perception.posenet.train import TrainConfig, initial_weights, train  # noqa
 CELL_REGION = PlacementConfig(x=(0.05, 0.31), y=(0.09, 0.57))
 
 
+def _small_set(folder, distance: str, photos: int, seed: int, placement: PlacementConfig):
+    """Twelve AR images on a few photos the cell camera takes at `distance` (three or more: a split each)."""
+    with Cell(SceneSpec(seed=0, placements=())) as cell:
+        backgrounds, skipped = capture(cell, photos, distance, seed=seed - 2)
+    assert not skipped
+    generate(folder, backgrounds, DatasetConfig(n=12, seed=seed, placement=placement))
+    return folder
+
+
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
-    with Cell(SceneSpec(seed=0, placements=())) as cell:
-        backgrounds, skipped = capture(cell, 4, "cell", seed=3)
-    assert not skipped
-    out = tmp_path_factory.mktemp("posenet_ds")
-    generate(out, backgrounds, DatasetConfig(n=12, seed=5, placement=CELL_REGION))
-    return out
+    return _small_set(tmp_path_factory.mktemp("posenet_ds"), "cell", 4, 5, CELL_REGION)
 
 
 @pytest.fixture(scope="module")
@@ -181,6 +185,48 @@ def test_training_goes_on_from_a_shipped_checkpoints_weights(run, tmp_path):
         initial_weights(out / "model.pt", "tiny", names[:-1])
     with pytest.raises(FileNotFoundError, match="no such checkpoint"):
         initial_weights(tmp_path / "none.pt", "tiny", names)
+
+
+@pytest.fixture(scope="module")
+def near_data(tmp_path_factory):
+    """A second set at the near distance, its parts around the marker: another region than `data`'s."""
+    around_marker = PlacementConfig(x=(-0.1, 0.1), y=(-0.1, 0.1))
+    return _small_set(tmp_path_factory.mktemp("posenet_near"), "near", 3, 6, around_marker)
+
+
+def test_one_network_trains_on_two_datasets_each_image_cropped_to_its_own_region(data, near_data, tmp_path):
+    """One net for two camera distances learns from both sets at once; a near image framed by the far
+    set's region would show the network parts at a scale neither set has."""
+    from perception.posenet.data import DatasetError, dataset_roots, same_classes
+
+    classes = class_info(data)
+    preset = PRESETS["tiny"]
+    both = PoseDataset([data, near_data], "train", preset, classes, augment=False)
+    alone = PoseDataset(near_data, "train", preset, classes, augment=False)
+    far_only = PoseDataset(data, "train", preset, classes, augment=False)
+    assert len(both) == len(far_only) + len(alone)
+    k = len(far_only)  # the first near frame in the joint set
+    assert np.array_equal(both[k]["image"], alone[0]["image"]) and np.array_equal(both[k]["K"], alone[0]["K"])
+    forced = PoseDataset([data, near_data], "train", preset, classes, augment=False, box=far_only.frames[0].roi_box)
+    assert not np.allclose(forced[k]["K"], alone[0]["K"])  # one box for all would frame it otherwise
+    assert dataset_roots(f"{data},{near_data}") == [data, near_data]
+
+    cfg = TrainConfig(
+        data=f"{data},{near_data}", preset="tiny", epochs=1, batch=2, steps_per_epoch=2, workers=0,
+        pretrained=False, val_images=4,
+    )  # fmt: skip
+    result = train(cfg, tmp_path / "joint", log=lambda *_: None)
+    assert result["finished"]
+    ckpt = torch.load(tmp_path / "joint" / "model.pt", weights_only=True)
+    assert tuple(map(tuple, ckpt["config"]["roi_box"])) == far_only.frames[0].roi_box  # the first set's crop
+
+    other = tmp_path / "other" / "models"
+    other.mkdir(parents=True)
+    info = json.loads((data / "models" / "models_info.json").read_text())
+    info.pop(sorted(info)[0])
+    (other / "models_info.json").write_text(json.dumps(info))
+    with pytest.raises(DatasetError, match="need the same objects"):
+        same_classes([data, other.parent])
 
 
 def test_eval_writes_metrics_csv_and_overlays(run, data, tmp_path, capsys):

@@ -213,8 +213,35 @@ def to_tensor_layout(image_rgb: np.ndarray) -> np.ndarray:
     return out
 
 
+def dataset_roots(data) -> list[Path]:
+    """One dataset folder or several (a list, or one string of paths joined by commas): a network for
+    two camera distances learns from both sets at once, each frame cropped to its own set's region."""
+    if isinstance(data, (str, Path)):
+        data = str(data).split(",")
+    roots = [Path(d) for d in data]
+    if not roots:
+        raise DatasetError("no dataset folder given")
+    return roots
+
+
+def same_classes(roots: list[Path]) -> ClassInfo:
+    """The classes of several datasets, which must be one catalogue in one order: the heads have one
+    output per class, so a set with other objects cannot share a network with the rest."""
+    infos = [class_info(r) for r in roots]
+    for r, info in zip(roots[1:], infos[1:], strict=True):
+        if info.obj_ids != infos[0].obj_ids:
+            raise DatasetError(
+                f"{r}: objects {list(info.names)} differ from {roots[0]}'s {list(infos[0].names)}; "
+                "datasets trained together need the same objects"
+            )
+    return infos[0]
+
+
 class PoseDataset:
-    """Samples for torch's DataLoader: normalised image, K', and per object class, R, t, box."""
+    """Samples for torch's DataLoader: normalised image, K', and per object class, R, t, box.
+
+    `root` may name several datasets (`dataset_roots`); with the roi preset each frame is cropped to
+    its own dataset's placement region unless one `box` is given for all."""
 
     def __init__(
         self,
@@ -226,11 +253,13 @@ class PoseDataset:
         seed: int = 0,
         box: tuple | None = None,
     ):
-        self.frames = read_split(root, split, classes)
+        self.frames = [f for r in dataset_roots(root) for f in read_split(r, split, classes)]
         if not self.frames:
             raise DatasetError(f"{root}/{split}: no images")
         self.preset, self.classes, self.augment, self.seed = preset, classes, augment, seed
-        self.box = box if box is not None else (roi_box(root) if preset.roi else None)
+        self.box = box
+        if preset.roi and box is None and any(f.roi_box is None for f in self.frames):
+            raise DatasetError(f"{root}: the roi preset needs each dataset's dataset.json (its placement region)")
         self.epoch = 0
 
     def __len__(self) -> int:
@@ -245,7 +274,8 @@ class PoseDataset:
         if bgr is None:
             raise DatasetError(f"cannot read {f.rgb_path}")
         rng = np.random.default_rng([self.seed, self.epoch, i]) if self.augment else None
-        warp = warp_for(f.K, f.T_cam_table, bgr.shape[:2], self.preset, self.box, rng)
+        box = (self.box or f.roi_box) if self.preset.roi else None
+        warp = warp_for(f.K, f.T_cam_table, bgr.shape[:2], self.preset, box, rng)
         img = cv2.cvtColor(warp.image(bgr, self.preset.input_hw), cv2.COLOR_BGR2RGB)
         if rng is not None:
             img = colour_augment(img, rng)

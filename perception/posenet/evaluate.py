@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from perception import bop
 from perception.metrics import add, adi, average_precision, iou
-from perception.posenet.data import MIN_VISIBLE, hull_box, read_split
+from perception.posenet.data import MIN_VISIBLE, dataset_roots, hull_box, read_split
 from perception.posenet.plugin import read_faces, table_poses
 from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
 from perception.refine import EdgeAligner
@@ -310,7 +310,9 @@ def tilt_calibration(predictor: Predictor, data: Path, split: str = "val", limit
     resting probabilities instead of laying upright parts down."""
     from perception.posenet.plugin import _spec, _tilt
 
-    frames = read_split(data, split, predictor.classes)[:limit]
+    roots = dataset_roots(data)  # several sets trained together: an even share of each
+    share = None if limit is None else max(1, limit // len(roots))
+    frames = [f for r in roots for f in read_split(r, split, predictor.classes)[:share]]
     seen: dict[str, list[float]] = {}
     for f in tqdm(frames, desc="tilt calibration", mininterval=2.0):
         rgb = cv2.cvtColor(cv2.imread(str(f.rgb_path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)

@@ -19,7 +19,7 @@ import torch
 from tqdm import tqdm
 
 from perception.posenet.checkpoint import atomic_save, load_shipped, save_shipped
-from perception.posenet.data import PoseDataset, class_info, collate, roi_box
+from perception.posenet.data import PoseDataset, collate, dataset_roots, roi_box, same_classes
 from perception.posenet.loss import posenet_loss
 from perception.posenet.model import PoseNet
 from perception.posenet.presets import preset as get_preset
@@ -29,7 +29,7 @@ KEEP_EPOCHS = 2  # epoch checkpoints kept besides last.pt and model.pt
 
 @dataclass
 class TrainConfig:
-    data: str
+    data: str  # a dataset folder, or several joined by commas (trained together, see data.dataset_roots)
     preset: str = "lite"
     epochs: int = 40
     batch: int = 8
@@ -51,7 +51,12 @@ def _device() -> torch.device:
 
 
 def _to(batch: dict, dev) -> dict:
-    return {k: v.to(dev) if torch.is_tensor(v) else v for k, v in batch.items()}
+    # channels-last images meet the channels-last network (`train`): on this CPU a training step of
+    # the lite preset takes 1.2-1.4 s instead of 1.9 s (oneDNN's depthwise kernels want NHWC)
+    return {
+        k: (v.to(dev, memory_format=torch.channels_last) if k == "image" else v.to(dev)) if torch.is_tensor(v) else v
+        for k, v in batch.items()
+    }
 
 
 def evaluate_loss(model, loader, points, symmetric, dev) -> float:
@@ -95,7 +100,7 @@ def plot_curves(history: list[dict], path: Path) -> None:
     tmp.replace(path)
 
 
-def calibrate(path: Path, data: Path, limit: int | None = 200) -> dict:
+def calibrate(path: Path, data, limit: int | None = 200) -> dict:
     """Store in an exported checkpoint how far its predicted tilt can be trusted, measured on the
     validation split (`evaluate.tilt_calibration`): the support prior reads it to choose a resting pose,
     so every `model.pt` carries its own and no later hand step is needed to ship one."""
@@ -129,18 +134,22 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     preset = get_preset(cfg.preset)
-    classes = class_info(Path(cfg.data))
-    box = roi_box(Path(cfg.data)) if preset.roi else None
+    roots = dataset_roots(cfg.data)
+    classes = same_classes(roots)
+    # the crop a checkpoint falls back on where the caller names no region: its (first) dataset's
+    box = roi_box(roots[0]) if preset.roi else None
     model_config = {"preset": preset.to_dict(), "classes": classes.to_dict(), "roi_box": box, "train": asdict(cfg)}
     torch.manual_seed(cfg.seed)
     dev = _device()
-    train_set = PoseDataset(cfg.data, "train", preset, classes, augment=True, seed=cfg.seed, box=box)
-    val_set = PoseDataset(cfg.data, "val", preset, classes, augment=False, seed=cfg.seed, box=box)
+    # each frame is cropped to its own dataset's region (PoseDataset without a box)
+    train_set = PoseDataset(roots, "train", preset, classes, augment=True, seed=cfg.seed)
+    val_set = PoseDataset(roots, "val", preset, classes, augment=False, seed=cfg.seed)
     if cfg.val_images and len(val_set) > cfg.val_images:
         keep = np.random.default_rng(cfg.seed).choice(len(val_set), cfg.val_images, replace=False)
         val_set.frames = [val_set.frames[i] for i in sorted(keep)]
     val_loader = torch.utils.data.DataLoader(val_set, batch_size=cfg.batch, collate_fn=collate, num_workers=0)
-    model = PoseNet(preset, len(classes.names), load_pretrained=cfg.pretrained and preset.pretrained).to(dev)
+    model = PoseNet(preset, len(classes.names), load_pretrained=cfg.pretrained and preset.pretrained)
+    model = model.to(dev, memory_format=torch.channels_last)
     if cfg.init:
         model.load_state_dict(initial_weights(Path(cfg.init), preset.name, classes.names))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
@@ -244,7 +253,7 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
             # without its calibration (a resumed run exports again only on the next better epoch)
             fresh = out / ".model.uncalibrated.pt"
             save_shipped(model.state_dict(), model_config | {"epoch": epoch + 1, "val_loss": val}, fresh)
-            calibrate(fresh, Path(cfg.data), limit=cfg.val_images)
+            calibrate(fresh, cfg.data, limit=cfg.val_images)
             fresh.replace(out / "model.pt")
         save(out / f"epoch_{epoch + 1:03d}.pt")
         for old in sorted(out.glob("epoch_*.pt"))[:-KEEP_EPOCHS]:

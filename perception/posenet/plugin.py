@@ -34,7 +34,8 @@ from perception.posenet.data import region_box
 from perception.refine import EdgeAligner, edge_fields
 from perception.visibility import face_visible
 
-SHIPPED = Path(__file__).parent / "checkpoints" / "cell_lite.pt"
+# cell_lite.pt (the cell set alone, sessions 7-10) stays beside it for the rows measured with it
+SHIPPED = Path(__file__).parent / "checkpoints" / "cell_near_lite.pt"
 # the lowest score an inventory object not otherwise seen is taken at: a small button seated behind the
 # safety button in the two-slot board shows half its head and scores 0.12 (bench/solve three seeds 12
 # and 58 lost it at 0.15 and found no plan from a state without it)

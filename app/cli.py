@@ -131,7 +131,6 @@ def _teach_kinesthetic(args, perception):
 
 
 def cmd_solve(args) -> int:
-
     from app.cell import Cell
     from app.solve import parse_goals, solve
     from domains import library

@@ -28,10 +28,6 @@ VIEWER_OFFSET = (0.75, -1.0, 0.75)  # m from the table centre: front-left, above
 GIF_FPS = 5
 
 
-def _atomic_json(path: Path, data) -> None:
-    atomic.write_json(path, data)
-
-
 class EpisodeRecorder:
     def __init__(self, out: str | Path, cell, fps: int = GIF_FPS):
         from PIL import Image  # noqa: F401  (fail here, before the episode, if Pillow is missing)
@@ -108,7 +104,7 @@ class EpisodeRecorder:
             tmp.replace(self.out / "episode.gif")
             files["video"] = "episode.gif"
         files["robot"] = "robot/trajectory.csv"
-        _atomic_json(self.out / "report.json", report.to_dict())
+        atomic.write_json(self.out / "report.json", report.to_dict())
         files["report"] = "report.json"
-        _atomic_json(self.out / "episode.json", files)
+        atomic.write_json(self.out / "episode.json", files)
         return self.out

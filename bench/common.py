@@ -33,8 +33,7 @@ def parser(description: str, scenes: int, workers: int = 1) -> argparse.Argument
     return p
 
 
-def write_json(path: Path, data: Any) -> None:
-    atomic.write_json(path, data)
+write_json = atomic.write_json  # every result file: atomically, numpy scalars as numbers
 
 
 def run_scenes(

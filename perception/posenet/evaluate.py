@@ -303,7 +303,9 @@ def _clean(x):
     return x
 
 
-def tilt_calibration(predictor: Predictor, data: Path, split: str = "val", limit: int | None = 200) -> dict:
+def tilt_calibration(
+    predictor: Predictor, data: str | Path | list, split: str = "val", limit: int | None = 200
+) -> dict:
     """Per resting pose (by the true tilt's nearest catalogue pose): mean and spread (degrees) of the tilt
     the network predicts, from the detections matched within 3 cm on `split`. The support prior's MAP
     choice of resting pose uses it, so a network whose tilt says little falls back on the catalogue's

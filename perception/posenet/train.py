@@ -100,7 +100,7 @@ def plot_curves(history: list[dict], path: Path) -> None:
     tmp.replace(path)
 
 
-def calibrate(path: Path, data, limit: int | None = 200) -> dict:
+def calibrate(path: Path, data: str | Path | list, limit: int | None = 200) -> dict:
     """Store in an exported checkpoint how far its predicted tilt can be trusted, measured on the
     validation split (`evaluate.tilt_calibration`): the support prior reads it to choose a resting pose,
     so every `model.pt` carries its own and no later hand step is needed to ship one."""

@@ -113,9 +113,9 @@ def picture(data: Path, split: str, checkpoint: str, index: int, path: Path) -> 
     names = list(predictor.classes.names)
     sizes = model_sizes(names)
     truth = [(names[g.cls], np.r_[np.c_[g.R, g.t], [[0, 0, 0, 1]]]) for g in f.instances]
-    rule = table_poses(predictor, dets, f.T_cam_table)
-    acting = table_poses(predictor, dets, f.T_cam_table, aligner=EdgeAligner(rgb, f.K, f.T_cam_table))
-    labels, acting = read_faces([d.label for d in dets], acting, f.T_cam_table, image=rgb, K=f.K)
+    _, rule = table_poses(predictor, dets, f.T_cam_table)
+    labels, acting = table_poses(predictor, dets, f.T_cam_table, aligner=EdgeAligner(rgb, f.K, f.T_cam_table))
+    labels, acting = read_faces(labels, acting, f.T_cam_table, image=rgb, K=f.K)
     panels = []
     views = (
         ("network + support prior", [d.label for d in dets], rule),

@@ -38,6 +38,12 @@ LYING_STAGES = (  # the first from each of twelve starting turns 30 degrees apar
     (0.001, 0.00025, np.radians(2), np.radians(0.5)),
 )
 SEATED_STAGES = ((0.002, 0.0005, 0.0, 0.0),)  # the slot fixes a seated button up to the board's own error
+# Telling the boards' lengths apart (`EdgeAligner.board_length`): the other length is fitted only where,
+# slid by the half-length difference along the board and not searched, it already comes within
+# LENGTH_TRY_PX of the fitted one's mean edge distance, and it wins by LENGTH_MARGIN_PX or more.
+LENGTH_TRY_PX = 1.0
+LENGTH_MARGIN_PX = 0.2
+MIN_IN_FRAME = 0.25  # a hypothesis with fewer of its edge points in the image is not judged
 
 
 def edge_field(image_rgb: np.ndarray) -> np.ndarray:
@@ -246,6 +252,13 @@ def _body(label: str) -> str:
     return LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label
 
 
+def _slid(x: float) -> np.ndarray:
+    """A move of `x` along a part's own x axis (a board's length)."""
+    out = np.eye(4)
+    out[0, 3] = x
+    return out
+
+
 def _with_rotation(pose: np.ndarray, R: np.ndarray) -> np.ndarray:
     out = pose.copy()
     out[:3, :3] = R
@@ -269,6 +282,51 @@ class EdgeAligner:
         if label not in BOARDS or pose[2, 2] < 0.99:
             return pose
         return self._note(label, pose, *self._search(_board_points(label, pose, self.camera), pose, BOARD_STAGES))
+
+    def board_length(self, label: str, pose: np.ndarray) -> tuple[str, np.ndarray, tuple | None]:
+        """Which board a fitted board pose is, by its edges: (label, pose, the other length's fit as
+        (label, pose, its mean edge distance less the winner's, px), or None where it was not fitted).
+        The two boards are one grey block 110 and 160 mm long with holes 50 mm apart, and the network
+        takes one for the other, most of all where the image's edge cuts the board (on the near AR
+        split, 30 of the 33 boards the shipped net missed). Slid half the difference in length towards
+        either end, the other board's outline lies on the same holes and sides; whichever shows the
+        smaller mean edge distance over its points inside the image wins by LENGTH_MARGIN_PX (points
+        beyond the edge say nothing about either length), else the network's label stands."""
+        if label not in BOARDS or pose[2, 2] < 0.99:
+            return label, pose, None
+        own = self.in_frame_cost(_board_points(label, pose, self.camera), pose)
+        best, alternative = (own, label, pose), None
+        for other in BOARDS:
+            if other == label:
+                continue
+            half = (BOARDS[other].size[0] - BOARDS[label].size[0]) / 2
+            starts = [pose @ _slid(s) for s in (half, -half)]
+            tried = [self.in_frame_cost(_board_points(other, T, self.camera), T) for T in starts]
+            if not min(tried) <= own + LENGTH_TRY_PX:
+                continue
+            start = starts[int(np.argmin(tried))]
+            fitted, _, _ = self._search(_board_points(other, start, self.camera), start, BOARD_STAGES[1:])
+            cost = self.in_frame_cost(_board_points(other, fitted, self.camera), fitted)
+            if cost < best[0] - LENGTH_MARGIN_PX:
+                best = (cost, other, fitted)
+            alternative = (other, fitted, cost - own)
+        if best[1] != label:
+            self.log.append({"label": label, "length_read": best[1], "edge_px": round(best[0], 3)})
+            alternative = (label, pose, own - best[0])
+        return best[1], best[2], alternative
+
+    def in_frame_cost(self, points: np.ndarray, pose: np.ndarray) -> float:
+        """Mean edge distance (px) of model `points` at `pose` (table frame) over those that fall
+        inside the image; inf when fewer than MIN_IN_FRAME of them do."""
+        cam = (points @ pose[:3, :3].T + pose[:3, 3]) @ self.T_cam_table[:3, :3].T + self.T_cam_table[:3, 3]
+        z = np.maximum(cam[:, 2], 1e-6)
+        u = np.rint(self.K[0, 0] * cam[:, 0] / z + self.K[0, 2])
+        v = np.rint(self.K[1, 1] * cam[:, 1] / z + self.K[1, 2])
+        h, w = self.field.shape
+        inside = (cam[:, 2] > 1e-3) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        if inside.mean() < MIN_IN_FRAME:
+            return float("inf")
+        return float(self.field[v[inside].astype(int), u[inside].astype(int)].mean())
 
     def button(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A button standing on the table, slid onto its face rim."""

@@ -196,8 +196,8 @@ def network_located(predictor, frame, variants=("edges",)) -> dict[str, list]:
     out = {}
     for v in variants:
         aligner = EdgeAligner(rgb, frame.K, frame.T_cam_table) if v == "edges" else None
-        poses = table_poses(predictor, dets, frame.T_cam_table, aligner=aligner)
-        labels, poses = read_faces([d.label for d in dets], poses, frame.T_cam_table, image=rgb, K=frame.K)
+        labels, poses = table_poses(predictor, dets, frame.T_cam_table, aligner=aligner)
+        labels, poses = read_faces(labels, poses, frame.T_cam_table, image=rgb, K=frame.K)
         out[v] = [(lb, d.score, T) for lb, d, T in zip(labels, dets, poses, strict=True)]
     return out
 

@@ -310,19 +310,19 @@ def test_a_button_on_a_detected_slot_is_snapped_to_its_seat():
     seen = seated.copy()  # 2 cm too deep along its ray, a little off sideways, tilted
     seen[:3, 3] = T_table_cam[:3, 3] + (seated[:3, 3] - T_table_cam[:3, 3]) * 1.05 + [0.002, -0.002, 0]
     seen[:3, :3] = P.rot_x(np.radians(8)) @ seen[:3, :3]
-    out = prior_poses(["board2", "red_button"], [0.9, 0.8], [board, seen], T_table_cam)
+    _, out = prior_poses(["board2", "red_button"], [0.9, 0.8], [board, seen], T_table_cam)
     assert np.linalg.norm(out[1][:3, 3] - seated[:3, 3]) < 1e-9
-    on_table = prior_poses(["red_button"], [0.8], [seen], T_table_cam)[0]  # no board seen: on the table
+    on_table = prior_poses(["red_button"], [0.8], [seen], T_table_cam)[1][0]  # no board seen: on the table
     assert np.isclose(on_table[2, 3], BUTTONS["red_button"].height / 2)
     # read as lying down (the network's tilt at 70 deg): on its side it would lie inside the board, so seated
     lying = seen.copy()
     lying[:3, :3] = P.rot_x(np.radians(70)) @ seated[:3, :3]
-    out = prior_poses(["board2", "red_button"], [0.9, 0.8], [board, lying], T_table_cam)
+    _, out = prior_poses(["board2", "red_button"], [0.9, 0.8], [board, lying], T_table_cam)
     assert np.linalg.norm(out[1][:3, 3] - seated[:3, 3]) < 1e-9
     # the same reading beside the board stays lying on the table
     beside = lying.copy()
     beside[:3, 3] += board[:3, :3] @ np.array([0.0, 0.06, 0.0])  # 6 cm across the board's 6 cm width
-    out = prior_poses(["board2", "red_button"], [0.9, 0.8], [board, beside], T_table_cam)
+    _, out = prior_poses(["board2", "red_button"], [0.9, 0.8], [board, beside], T_table_cam)
     assert out[1][2, 3] < BUTTONS["red_button"].height / 2
 
 

@@ -14,6 +14,7 @@ from perception.posenet.data import hull_box
 from perception.posenet.plugin import by_the_face, prior_poses, read_faces, rest_choice, support_prior
 from perception.refine import EdgeAligner, body_outline
 from perception.visibility import face_visible
+from tests.views import table_view
 
 SPOTS = {"red_button": (0.40, 0.10), "arrow_button": (0.48, -0.12), "safety_button": (0.52, 0.08)}
 
@@ -37,12 +38,7 @@ def scene():
         Placement("arrow_button", SPOTS["arrow_button"], towards, "side"),
         Placement("safety_button", SPOTS["safety_button"], 0.3, "upright"),
     )
-    with Cell(SceneSpec(seed=0, placements=placements)) as cell:
-        k = cell.scene.camera.intrinsics
-        T_cam_table = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
-        to_table = np.linalg.inv(cell.marker_pose())
-        truth = {name: to_table @ cell.pose(name) for name in SPOTS}
-        yield cell.render().rgb, k.K, T_cam_table, truth
+    return table_view(placements)
 
 
 def _network_like(truth: np.ndarray, k: int) -> np.ndarray:
@@ -57,10 +53,10 @@ def test_edges_lay_down_the_lying_buttons_the_tilt_rule_stands_up(scene):
     # the network's 2D box, as it was trained: the projected hull of the true pose
     boxes = [hull_box(n, T_cam_table @ truth[n], K) for n in names]
     T_table_cam = np.linalg.inv(T_cam_table)
-    rule_only = prior_poses(names, [0.9] * 3, guesses, T_table_cam)
+    _, rule_only = prior_poses(names, [0.9] * 3, guesses, T_table_cam)
     assert all(T[2, 2] > 0.99 for T in rule_only)  # without the image every one is stood up
     aligner = EdgeAligner(image, K, T_cam_table)
-    found = prior_poses(names, [0.9] * 3, guesses, T_table_cam, aligner=aligner, boxes=boxes)
+    _, found = prior_poses(names, [0.9] * 3, guesses, T_table_cam, aligner=aligner, boxes=boxes)
     for name, T in zip(names, found, strict=True):
         true_tilt, tilt = (np.degrees(np.arccos(np.clip(X[2, 2], -1, 1))) for X in (truth[name], T))
         assert abs(tilt - true_tilt) < 3.0, (name, tilt, true_tilt)

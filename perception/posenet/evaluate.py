@@ -4,8 +4,10 @@ Per class: AP of 2D boxes (IoU >= 0.5); AD-S in mm over the detected instances; 
 (correct below 10 % of the diameter, a missed instance counts as wrong); ADD accuracy for the
 asymmetric ones. Three pose variants side by side: the network's raw poses, after the support prior
 (the table from the marker), and after prior, edge alignment and resting-pose verification (what the
-plugin acts on; scored with the labels it acts on, where a look-alike whose pose hides its face is
-`unknown_button`, so that variant's AP is its own). Writes `metrics.json`, a BOP19 `results.csv` (prior poses) and
+plugin acts on; scored with the labels it acts on: a board's length as its edges read it, with the
+one-of-each rule that the generator's images and the cell's inventory share, and a look-alike whose
+pose hides its face, or puts it beyond the image's edge, as `unknown_button`; so that variant's AP is
+its own). Writes `metrics.json`, a BOP19 `results.csv` (prior poses) and
 overlay images with the acting poses and labels (red) and the true (green) 3D boxes.
 """
 
@@ -194,7 +196,8 @@ def score_image(
 ) -> dict:
     """One image: predictions (raw, with the support prior, with prior and edges) matched to its truth
     -> metric rows. `rows` carry the network's labels (raw and prior poses); `rows_edges` the labels the
-    plugin acts on (`read_faces`: a look-alike whose aligned pose hides its face is unknown_button)."""
+    plugin acts on (a board's length as its edges read it; `read_faces`: a look-alike whose aligned pose
+    hides its face is unknown_button)."""
     classes = predictor.classes
     csv = []
     t0 = time.perf_counter()
@@ -202,10 +205,11 @@ def score_image(
     labels = [d.label for d in dets]
     acted = labels
     if f.T_cam_table is not None:
-        prior = [f.T_cam_table @ T for T in table_poses(predictor, dets, f.T_cam_table)]
+        prior = [f.T_cam_table @ T for T in table_poses(predictor, dets, f.T_cam_table)[1]]
         aligner = EdgeAligner(f.rgb, f.K, f.T_cam_table)
-        in_table = table_poses(predictor, dets, f.T_cam_table, aligner=aligner)
-        acted, in_table = read_faces(labels, in_table, f.T_cam_table, image=f.rgb, K=f.K)
+        # one of each object, as the generator places them and as the cell's inventory says
+        acted, in_table = table_poses(predictor, dets, f.T_cam_table, aligner=aligner, inventory=classes.names)
+        acted, in_table = read_faces(acted, in_table, f.T_cam_table, image=f.rgb, K=f.K)
         edges = [f.T_cam_table @ T for T in in_table]
     else:
         prior = edges = [d.T for d in dets]

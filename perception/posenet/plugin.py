@@ -32,7 +32,7 @@ from perception.faces import FaceReading, read_face
 from perception.plugin import Detection, Observation, Perception, TruthSource
 from perception.posenet.data import region_box
 from perception.refine import EdgeAligner, edge_fields
-from perception.visibility import face_visible
+from perception.visibility import MIN_FACE_PX, face_px_in_frame, face_visible
 
 # cell_lite.pt (the cell set alone, sessions 7-10) stays beside it for the rows measured with it
 SHIPPED = Path(__file__).parent / "checkpoints" / "cell_near_lite.pt"
@@ -176,20 +176,30 @@ def prior_poses(
     skip: tuple[int, ...] = (),
     aligner=None,
     boxes: list | None = None,
+    inventory=None,
 ):
     """The support prior over one image's detections (table frame): boards flat on the table first,
     then each button seated in a detected board's slot if it stands on one and is upright (or would
     otherwise lie inside the board: `inside_a_board`), else onto
     its most probable resting pose on the table; detections in `skip` (a part in the gripper) are left.
-    With an `aligner` (perception/refine.py) each board is edge-aligned before the buttons are seated
-    on it, and each button left on the table is edge-aligned too."""
-    out = list(poses)
-    boards: dict[str, np.ndarray] = {}
+    With an `aligner` (perception/refine.py) each board is edge-aligned, and its length read from its
+    edges (`EdgeAligner.board_length`), before the buttons are seated on it, and each button left on
+    the table is edge-aligned too. With the `inventory` (the objects the cell holds, one of each) two
+    boards read as one while the other is not seen are told apart (`_one_of_each`). Returns (labels,
+    poses): the labels with each board's as its edges read it."""
+    out, labels = list(poses), list(labels)
+    fitted: dict[int, tuple | None] = {}  # aligned boards: index -> the other length's fit
     for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
         if labels[i] in BOARDS:
             out[i] = support_prior(labels[i], poses[i], T_table_cam)
-            if aligner is not None and labels[i] not in boards:
+            if aligner is not None and all(labels[j] != labels[i] or _apart(out[i], out[j]) for j in fitted):
                 out[i] = aligner.board(labels[i], out[i])
+                labels[i], out[i], fitted[i] = aligner.board_length(labels[i], out[i])
+    if inventory is not None:
+        _one_of_each(labels, out, fitted, inventory)
+    boards: dict[str, np.ndarray] = {}
+    for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
+        if labels[i] in BOARDS:
             boards.setdefault(labels[i], out[i])
     for i, label in enumerate(labels):
         if label in BOARDS or _spec(label) is None or i in skip:
@@ -210,7 +220,28 @@ def prior_poses(
             out[i] = chosen
         elif seated is None and rest.name == "upright":
             out[i] = aligner.button(label, out[i])
-    return out
+    return labels, out
+
+
+def _one_of_each(labels: list, poses: list, fitted: dict, inventory) -> None:
+    """Where two boards apart carry one name and the inventory's other board is not seen, one of them
+    is that board: the one whose edges tell the two lengths apart least (a board the image's edge cuts
+    beyond its last hole shows either length equally), refitted with the other outline. In place."""
+    for name in BOARDS:
+        same = [i for i in fitted if labels[i] == name and fitted[i] is not None]
+        missing = [b for b in BOARDS if b != name and b in inventory and b not in labels]
+        if len([i for i in fitted if labels[i] == name]) < 2 or not missing or not same:
+            continue
+        i = min(same, key=lambda i: fitted[i][2])
+        other, pose, _ = fitted[i]
+        if other in missing:
+            labels[i], poses[i] = other, pose
+
+
+def _apart(pose: np.ndarray, other: np.ndarray, distance: float = 0.05) -> bool:
+    """Whether a second board read with one name lies apart from the first (centres more than
+    `distance` apart): not the same board seen twice but another one, which only its edges can name."""
+    return bool(np.linalg.norm(pose[:3, 3] - other[:3, 3]) > distance)
 
 
 def rest_choice(costs_px: dict, ious: dict | None, rule: str, margin_px: float = REST_MARGIN_PX) -> str:
@@ -340,10 +371,17 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     return pick[0], (pick[1], pick[2])
 
 
-def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tuple[int, ...] = (), aligner=None) -> list:
+def table_poses(
+    predictor,
+    detections: list,
+    T_cam_table: np.ndarray,
+    skip: tuple[int, ...] = (),
+    aligner=None,
+    inventory=None,
+) -> tuple[list[str], list]:
     """One image's detections in the table frame after the support prior, with the tilt calibration
     the predictor's checkpoint carries: the one way the plugin, the evaluation and the semantics study
-    apply the prior."""
+    apply the prior. (labels, poses), as `prior_poses`."""
     T_table_cam = np.linalg.inv(T_cam_table)
     return prior_poses(
         [d.label for d in detections],
@@ -354,6 +392,7 @@ def table_poses(predictor, detections: list, T_cam_table: np.ndarray, skip: tupl
         skip,
         aligner,
         [d.box for d in detections],
+        inventory,
     )
 
 
@@ -368,10 +407,12 @@ def read_faces(
     """The labels (and poses) a robot may act on, from each look-alike's face at its pose after the
     support prior and edge alignment. A face turned from the camera (the thesis's angle rule,
     `perception.visibility`) shows no design, so whatever the network's class head said the part is
-    `unknown_button`, for the elimination and inspection rules to name, never a silent guess. A face in
-    view, given the `image` and its `K`, is read (`perception.faces`): a confident reading names the
-    design and turns the pose about the button's axis to match it (the arrow's heading, which no
-    outline shows); an unsure one leaves the network's label. Parts in `skip` (held) keep theirs."""
+    `unknown_button`, for the elimination and inspection rules to name, never a silent guess; so is one
+    whose face lies (nearly) beyond the image's edge, where the network's class can only have come from
+    the body they share (the dataset's truth calls such a face "small", by the same pixel count). A
+    face in view, given the `image` and its `K`, is read (`perception.faces`): a confident reading
+    names the design and turns the pose about the button's axis to match it (the arrow's heading,
+    which no outline shows); an unsure one leaves the network's label. Parts in `skip` (held) keep theirs."""
     from perception.faces import read_face
 
     out, poses = list(labels), list(poses_table)
@@ -379,9 +420,15 @@ def read_faces(
         if label not in (*LOOK_ALIKES, UNKNOWN_BUTTON) or T is None or i in skip:
             continue
         T_cam_obj = T_cam_table @ T
-        if not face_visible(T_cam_obj, BUTTONS[LOOK_ALIKES[0]].face_centre):
+        body = BUTTONS[LOOK_ALIKES[0]]
+        if not face_visible(T_cam_obj, body.face_centre):
             out[i] = UNKNOWN_BUTTON
             continue
+        if image is not None and K is not None:
+            in_frame = face_px_in_frame(T_cam_obj, body.face_centre, body.head.radius, K, image.shape[:2])
+            if in_frame < MIN_FACE_PX:  # the face (nearly) beyond the image's edge: not read, not guessed
+                out[i] = UNKNOWN_BUTTON
+                continue
         reading = read_face(image, K, T_cam_obj, LOOK_ALIKES) if image is not None else None
         if reading is not None and reading.confident():
             out[i] = reading.design
@@ -529,10 +576,9 @@ class PosenetPerception(Perception):
             held = observation.believed_held
             skip = tuple(i for i, d in enumerate(raw) if held and d.label in (held, "unknown_button"))
             aligner = EdgeAligner(image, K, T_cam_table, field.result()) if field is not None else None
-            in_table = table_poses(self.predictor, raw, T_cam_table, skip, aligner)
+            labels, in_table = table_poses(self.predictor, raw, T_cam_table, skip, aligner, observation.inventory)
         else:
-            in_table = [np.linalg.solve(T_cam_table, d.T) for d in raw]
-        labels = [d.label for d in raw]
+            labels, in_table = [d.label for d in raw], [np.linalg.solve(T_cam_table, d.T) for d in raw]
         if self.prior:
             labels, in_table = read_faces(labels, in_table, T_cam_table, skip, image, K)
         located = [(lb, d.score, world_of_table @ T) for lb, d, T in zip(labels, raw, in_table, strict=True)]

@@ -1,0 +1,107 @@
+"""Which board is which, from the image: the two boards are one grey block in two lengths, and a
+network that reads one as the other is corrected by the edges, or, where the image's edge hides what
+tells them apart, by the inventory's one board of each length; and a look-alike whose face lies
+beyond the image's edge is not named from its body."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.scene import Placement
+from domains import pose as P
+from domains.buttons.catalogue import BOARDS, BUTTONS
+from perception.posenet.plugin import prior_poses, read_faces
+from perception.refine import EdgeAligner
+from perception.visibility import face_px_in_frame
+from tests.views import table_view
+
+# the board3 runs across the image (the camera looks along the world x axis), so one column cuts it
+SPOTS = {"board2": ((0.42, 0.14), 0.3), "board3": ((0.46, -0.12), -np.pi / 2 + 0.1)}
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return table_view(Placement(name, xy, yaw, "flat") for name, (xy, yaw) in SPOTS.items())
+
+
+def _read_as(truth: np.ndarray, as_name: str, true_name: str, end: float) -> np.ndarray:
+    """The pose a network gives when it takes board `true_name` for `as_name`: the other outline on the
+    same holes (slid half the length difference towards one `end`, +-1), a few mm and degrees off."""
+    half = (BOARDS[true_name].size[0] - BOARDS[as_name].size[0]) / 2
+    return P.make((0.003, -0.002, 0.0)) @ truth @ P.make((end * half, 0.0, 0.0), P.rot_z(np.radians(4)))
+
+
+def _error_mm(found: np.ndarray, truth: np.ndarray, name: str) -> float:
+    shift, _ = P.error(BOARDS[name].canonical(found), BOARDS[name].canonical(truth))
+    return shift * 1000
+
+
+def test_a_board_taken_for_the_other_length_is_named_by_its_edges(scene):
+    image, K, T_cam_table, truth = scene
+    T_table_cam = np.linalg.inv(T_cam_table)
+    for true_name, as_name in (("board3", "board2"), ("board2", "board3")):
+        for end in (1.0, -1.0):
+            aligner = EdgeAligner(image, K, T_cam_table)
+            guess = _read_as(truth[true_name], as_name, true_name, end)
+            labels, poses = prior_poses([as_name], [0.9], [guess], T_table_cam, aligner=aligner)
+            assert labels == [true_name], (true_name, end, aligner.log)
+            assert _error_mm(poses[0], truth[true_name], true_name) < 1.5
+    # a board read with its own name keeps it
+    for name in BOARDS:
+        guess = P.make((0.003, -0.002, 0.0)) @ truth[name] @ P.make(rotation=P.rot_z(np.radians(4)))
+        labels, poses = prior_poses([name], [0.9], [guess], T_table_cam, aligner=EdgeAligner(image, K, T_cam_table))
+        assert labels == [name] and _error_mm(poses[0], truth[name], name) < 1.5
+
+
+def _cut_past_the_holes(image, K, T_cam_table, board3):
+    """The image cut where the board3 leaves it between its middle hole and where a board2 on its first
+    two holes would end (20 mm from the middle of the board along it): what stays in the image is
+    either board's. Returns the cut image and its intrinsics."""
+    ends = [(T_cam_table @ board3 @ np.array([x, 0.0, 0.0, 1.0]))[:3] for x in (0.02, 0.08)]
+    u = [K[0, 0] * p[0] / p[2] + K[0, 2] for p in ends]
+    assert abs(u[1] - u[0]) > 20, "the board must run across the image for a straight cut"
+    cut = int(round(u[0]))
+    if u[1] > u[0]:  # the third hole is to the right: keep the left
+        return np.ascontiguousarray(image[:, :cut]), K
+    K2 = K.copy()
+    K2[0, 2] -= cut
+    return np.ascontiguousarray(image[:, cut:]), K2
+
+
+def test_a_board_the_image_edge_cuts_past_its_holes_is_named_by_the_inventory(scene):
+    image, K, T_cam_table, truth = scene
+    T_table_cam = np.linalg.inv(T_cam_table)
+    cut_image, cut_K = _cut_past_the_holes(image, K, T_cam_table, truth["board3"])
+    guesses = [
+        P.make((0.002, 0.001, 0.0)) @ truth["board2"],  # the whole board2, read right
+        _read_as(truth["board3"], "board2", "board3", -1.0),  # the cut board3 on its first two holes
+    ]
+    labels, poses = prior_poses(
+        ["board2", "board2"],
+        [0.8, 0.9],  # the cut one scores higher: which to rename is the edges' call, not the scores'
+        guesses,
+        T_table_cam,
+        aligner=EdgeAligner(cut_image, cut_K, T_cam_table),
+        inventory=("board2", "board3"),
+    )
+    assert labels == ["board2", "board3"]
+    assert _error_mm(poses[1], truth["board3"], "board3") < 2.0
+    assert _error_mm(poses[0], truth["board2"], "board2") < 1.5
+
+
+def test_a_look_alike_whose_face_is_beyond_the_image_edge_is_unknown():
+    """A red button standing 0.5 m in front of the camera; a blank image: its face is read as nothing,
+    so the network's label stands while the face is in the image, and not once the face has left it."""
+    K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
+    image = np.full((480, 640, 3), 128, np.uint8)
+    # the camera looks down along -z of the table; table frame = camera frame turned to face it
+    T_cam_table = P.make((0.0, 0.0, 0.5), P.rot_x(np.pi))
+    spec = BUTTONS["red_button"]
+    inside = P.make((0.0, 0.0, spec.height / 2))
+    beyond = P.make((0.5 * 640 / 600 * 0.5 + 0.004, 0.0, spec.height / 2))  # face centre past the right edge
+    for pose, expected in ((inside, "red_button"), (beyond, "unknown_button")):
+        px = face_px_in_frame(T_cam_table @ pose, spec.face_centre, spec.head.radius, K, image.shape[:2])
+        labels, _ = read_faces(["red_button"], [pose], T_cam_table, image=image, K=K)
+        assert labels == [expected], (expected, px)
+    assert face_px_in_frame(T_cam_table @ inside, spec.face_centre, spec.head.radius, K, (480, 640)) > 1000

@@ -1,0 +1,19 @@
+"""Rendered views of placed scenes, for tests that hold a perception guess against an image."""
+
+from __future__ import annotations
+
+
+def table_view(placements) -> tuple:
+    """The cell camera's image of a scene with these placements: (rgb, K, camera-to-table transform,
+    each placed object's true pose in the table frame), what edge-alignment tests hold a guess against."""
+    import numpy as np
+
+    from app.cell import Cell
+    from app.scene import SceneSpec
+
+    placements = tuple(placements)
+    with Cell(SceneSpec(seed=0, placements=placements)) as cell:
+        T_cam_table = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
+        to_table = np.linalg.inv(cell.marker_pose())
+        truth = {p.name: to_table @ cell.pose(p.name) for p in placements}
+        return cell.render().rgb, cell.scene.camera.intrinsics.K, T_cam_table, truth

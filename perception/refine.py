@@ -40,8 +40,10 @@ LYING_STAGES = (  # the first from each of twelve starting turns 30 degrees apar
 SEATED_STAGES = ((0.002, 0.0005, 0.0, 0.0),)  # the slot fixes a seated button up to the board's own error
 # Telling the boards' lengths apart (`EdgeAligner.board_length`): the other length is fitted only where,
 # slid by the half-length difference along the board and not searched, it already comes within
-# LENGTH_TRY_PX of the fitted one's mean edge distance, and it wins by LENGTH_MARGIN_PX or more.
-LENGTH_TRY_PX = 1.0
+# LENGTH_TRY_PX of the fitted one's mean edge distance, and it wins by LENGTH_MARGIN_PX or more. Every
+# board renamed on 200 near AR images already came 0.18 px or more below unsearched; at 0.3 px the fit
+# runs for 8 % of the cell set's boards (50 % at 1 px), and the frame rate is unchanged.
+LENGTH_TRY_PX = 0.3
 LENGTH_MARGIN_PX = 0.2
 MIN_IN_FRAME = 0.25  # a hypothesis with fewer of its edge points in the image is not judged
 

@@ -225,7 +225,12 @@ def main() -> None:
         result["cell_scenes"] = cell_summary(recs, checkpoint, args.scenes, not args.ideal_camera)
         if args.data:
             m = evaluate(args.data, Path(checkpoint), Path(tmp) / "ar", limit=args.ar_images, overlays=0)
-            result["ar_test"] = {"data": str(args.data), "images": m["images"], **{k: m[k] for k in VARIANTS}}
+            result["ar_test"] = {
+                "data": str(args.data),
+                "images": m["images"],
+                **{k: m[k] for k in VARIANTS},
+                "acting_misses": m["acting_misses"],
+            }
     result["config"] = {
         "scenes": args.scenes,
         "workers": args.workers,

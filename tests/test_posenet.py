@@ -253,6 +253,26 @@ def test_eval_writes_metrics_csv_and_overlays(run, data, tmp_path, capsys):
     assert (tmp_path / "results.csv").read_text().startswith("scene_id,im_id,obj_id,score,R,t,time")
     assert len(list((tmp_path / "overlays").glob("*.png"))) == 2
     assert "average: AP" in capsys.readouterr().out
+    assert sum(kind["n"] for kind in metrics["acting_misses"].values()) >= 1
+
+
+def test_acting_misses_sort_each_instance_by_where_it_lies_and_how_it_failed():
+    from perception.posenet.data import ClassInfo
+    from perception.posenet.evaluate import acting_misses
+
+    classes = ClassInfo(("part",), (1,), (0.1,), (False,))  # diameter 100 mm: correct below 10 mm
+    rows = [
+        {"gt_cls": 0, "pred_cls": 0, "cut": True, "visible": 0.5, "adi_edges": 0.002},
+        {"gt_cls": 0, "pred_cls": -1, "cut": True, "visible": 0.4},  # no detection matched
+        {"gt_cls": 0, "pred_cls": 0, "cut": False, "visible": 0.6, "adi_edges": 0.02},  # occluded, 20 mm off
+        {"gt_cls": 0, "pred_cls": 0, "cut": False, "visible": 0.97, "adi_edges": 0.009},
+        {"gt_cls": -1, "pred_cls": 0, "score": 0.9},  # a detection of nothing: not an instance
+    ]
+    assert acting_misses(rows, classes) == {
+        "cut": {"n": 2, "undetected": 1, "pose": 0},
+        "occluded": {"n": 1, "undetected": 0, "pose": 1},
+        "clear": {"n": 1, "undetected": 0, "pose": 0},
+    }
 
 
 def test_train_refuses_a_folder_that_is_not_a_dataset(tmp_path, capsys):

@@ -72,6 +72,27 @@ def variant_summaries(rows: list[dict], rows_edges: list[dict], classes) -> dict
     }
 
 
+OCCLUDED_BELOW = 0.9  # visible fraction under which an instance in the image counts as occluded
+
+
+def acting_misses(rows_edges: list[dict], classes) -> dict:
+    """Where the acting poses go wrong, per kind of instance: cut by the image's edge, occluded (less
+    than OCCLUDED_BELOW of it visible), clear; each with how many there are, how many have no
+    detection of their class matched (IoU >= 0.5), and how many are matched with ADD-S beyond 10 %
+    of the diameter. What `teachcell eval` says a next step should aim at."""
+    out = {k: {"n": 0, "undetected": 0, "pose": 0} for k in ("cut", "occluded", "clear")}
+    for r in rows_edges:
+        if r["gt_cls"] < 0:
+            continue
+        kind = "cut" if r["cut"] else "occluded" if r["visible"] < OCCLUDED_BELOW else "clear"
+        out[kind]["n"] += 1
+        if r["pred_cls"] != r["gt_cls"]:
+            out[kind]["undetected"] += 1
+        elif r["adi_edges"] >= 0.1 * classes.diameters[r["gt_cls"]]:
+            out[kind]["pose"] += 1
+    return out
+
+
 def _summary(per_class: dict, key: str) -> dict:
     """The thesis's table row: AP, AD-S, ADD-S (and ADD where defined) per class, for raw or prior."""
     rows = {}
@@ -178,6 +199,7 @@ def evaluate_images(
         "false_positives_at_score": acting,
         "preset": predictor.preset.name,
         **summaries,
+        "acting_misses": acting_misses(rows_edges, classes),
         "network_ms_mean": float(np.mean(times) * 1000) if times else float("nan"),
     }
     metrics["per_class"] = metrics["prior"]["per_class"]
@@ -266,7 +288,13 @@ def _match(
     order = np.argsort([-d.score for d in dets], kind="stable")
     boxes = [d.box for d in dets] if boxes is None else boxes
     ious = iou(np.array(boxes, float).reshape(-1, 4), gt_boxes) if dets and gts else None
-    gt_rows = [{"gt_cls": g.cls, "pred_cls": -1, "score": 0.0, "ignored": g.visible < MIN_VISIBLE} for g in gts]
+    h, w = f.rgb.shape[:2]
+    cut = [bool(b[0] < 0 or b[1] < 0 or b[2] > w or b[3] > h) for b in gt_boxes]
+    gt_rows = [
+        {"gt_cls": g.cls, "pred_cls": -1, "score": 0.0, "ignored": g.visible < MIN_VISIBLE}
+        | {"visible": g.visible, "cut": c}
+        for g, c in zip(gts, cut, strict=True)
+    ]
     for i in order:
         d = dets[i]
         c = names.index(labels[i])

@@ -19,6 +19,7 @@ import numba
 import numpy as np
 
 from domains import catalogues
+from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTTON
 
 TRUNCATE_PX = 6.0
@@ -254,13 +255,6 @@ def _body(label: str) -> str:
     return LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label
 
 
-def _slid(x: float) -> np.ndarray:
-    """A move of `x` along a part's own x axis (a board's length)."""
-    out = np.eye(4)
-    out[0, 3] = x
-    return out
-
-
 def _with_rotation(pose: np.ndarray, R: np.ndarray) -> np.ndarray:
     out = pose.copy()
     out[:3, :3] = R
@@ -302,7 +296,7 @@ class EdgeAligner:
             if other == label:
                 continue
             half = (BOARDS[other].size[0] - BOARDS[label].size[0]) / 2
-            starts = [pose @ _slid(s) for s in (half, -half)]
+            starts = [pose @ P.make((s, 0.0, 0.0)) for s in (half, -half)]  # along the board's length
             tried = [self.in_frame_cost(_board_points(other, T, self.camera), T) for T in starts]
             if not min(tried) <= own + LENGTH_TRY_PX:
                 continue

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from perception.camera import Intrinsics
+
 BETA = np.radians(5.0)
 
 
@@ -62,33 +64,12 @@ def face_readable(
     return True, ""
 
 
-def _disc_samples(n: int = 256) -> np.ndarray:
-    """n points spread evenly over the unit disc (a sunflower spiral): equal area each, so the share
-    of them in the image is the share of the face's area there."""
-    k = np.arange(n) + 0.5
-    r, theta = np.sqrt(k / n), k * np.pi * (3.0 - np.sqrt(5.0))
-    return np.column_stack([r * np.cos(theta), r * np.sin(theta)])
-
-
-DISC = _disc_samples()
-
-
 def face_px_in_frame(
     camera_to_object: np.ndarray, face_centre: np.ndarray, radius: float, K: np.ndarray, hw: tuple[int, int]
-) -> float:
-    """The face's area inside an image of size `hw` (height, width), in pixels, as `face_mask` counts
-    it: a face mostly beyond the image's edge is what `face_readable` calls "small", and a robot can
-    apply that to a pose it believes (a part in front of the face it cannot tell from the pose alone)."""
-    disc = np.column_stack([radius * DISC, np.zeros(len(DISC))]) + face_centre
-    cam = disc @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
-    if np.any(cam[:, 2] <= 1e-3):
-        return 0.0
-    px = cam[:, :2] / cam[:, 2:] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
-    h, w = hw
-    inside = (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
-    t = np.linspace(0, 2 * np.pi, 48, endpoint=False)
-    rim = np.column_stack([radius * np.cos(t), radius * np.sin(t), np.zeros_like(t)]) + face_centre
-    rim_cam = rim @ camera_to_object[:3, :3].T + camera_to_object[:3, 3]
-    uv = rim_cam[:, :2] / rim_cam[:, 2:] * [K[0, 0], K[1, 1]]
-    area = 0.5 * abs(float(np.dot(uv[:, 0], np.roll(uv[:, 1], 1)) - np.dot(uv[:, 1], np.roll(uv[:, 0], 1))))
-    return area * float(np.mean(inside))
+) -> int:
+    """The face's pixels inside an image of size `hw` (height, width), counted by `face_mask` as the
+    dataset's truth counts them: a face mostly beyond the image's edge is what `face_readable` calls
+    "small", and a robot can apply that to a pose it believes (a part in front of the face it cannot
+    tell from the pose alone)."""
+    k = Intrinsics(hw[1], hw[0], float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
+    return int(np.count_nonzero(face_mask(camera_to_object, face_centre, radius, k)))

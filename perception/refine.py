@@ -179,6 +179,11 @@ def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cov
     """Mean field value of every pose candidate: cam (turns, points, 3) in the camera frame for the
     unshifted candidate of each turn, shift (moves, 3) in the camera frame; -> (turns, moves).
 
+    The mean is over the points that fall inside the image: a point beyond the image's edge says
+    nothing about the pose, and costing it the truncation value pulled every part the edge cuts
+    inwards (on the near AR split, buttons cut by the image's top edge landed 5-7 mm inside it). A
+    candidate with fewer than MIN_IN_FRAME of its points inside costs the truncation value.
+
     One fused loop over candidates and points, where the array form made some twenty temporaries of
     turns x moves x points; a stage of a board search is about half a million projections."""
     turns, points = cam.shape[0], cam.shape[1]
@@ -187,12 +192,18 @@ def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cov
     for k in numba.prange(turns * moves):
         t, m = k // moves, k % moves
         acc = 0.0
+        seen = 0
         for n in range(points):
-            z = max(cam[t, n, 2] + shift[m, 2], 1e-6)
-            u = min(max(np.rint(fx * (cam[t, n, 0] + shift[m, 0]) / z + cx) + 1, 0), w + 1)
-            v = min(max(np.rint(fy * (cam[t, n, 1] + shift[m, 1]) / z + cy) + 1, 0), h + 1)
-            acc += padded[int(v) * (w + 2) + int(u)]
-        out[t, m] = acc / points
+            z = cam[t, n, 2] + shift[m, 2]
+            if z <= 1e-3:
+                continue
+            u = np.rint(fx * (cam[t, n, 0] + shift[m, 0]) / z + cx)
+            v = np.rint(fy * (cam[t, n, 1] + shift[m, 1]) / z + cy)
+            if u < 0 or v < 0 or u >= w or v >= h:
+                continue
+            acc += padded[int(v + 1) * (w + 2) + int(u + 1)]
+            seen += 1
+        out[t, m] = acc / seen if seen >= MIN_IN_FRAME * points and seen > 0 else TRUNCATE_PX
     return out
 
 

@@ -290,6 +290,29 @@ def test_warp_inverse_maps_input_pixels_back():
     assert np.allclose(w.matrix @ np.r_[uv0, 1], np.r_[uv, 1], atol=0.05)
 
 
+def test_a_close_camera_looking_along_the_table_frames_only_the_region_inside_the_image():
+    """The region's near corners of a camera 20 cm above the table looking along it project far below
+    the image; framing them too would shrink a part to a few input pixels."""
+    from perception.camera import look_at
+
+    K = np.array([[612.95, 0, 635.21], [0, 612.92, 367.68], [0, 0, 1]])
+    T_cam_table = np.linalg.inv(look_at((-0.05, 0.0, 0.2), (0.25, 0.0, 0.0)))
+    box, out_hw, hw = region_box((-0.19, 0.19), (-0.19, 0.19)), (256, 384), (720, 1280)
+    px = project(K, T_cam_table, box_corners(box))
+    assert px[:, 1].max() > 4 * hw[0]  # the premise: the region reaches far beyond the image
+    whole = roi_warp(K, T_cam_table, box, out_hw)
+    clipped = roi_warp(K, T_cam_table, box, out_hw, image_hw=hw)
+    # the input holds the image's part of the region, filling it
+    lo, hi = np.maximum(px.min(0), 0), np.minimum(px.max(0), [hw[1] - 1, hw[0] - 1])
+    (u0, v0, _), (u1, v1, _) = np.array([[*lo, 1.0], [*hi, 1.0]]) @ clipped.matrix.T
+    assert min(u0, v0) > -2 and u1 < out_hw[1] + 2 and v1 < out_hw[0] + 2
+    assert max((u1 - u0) / out_hw[1], (v1 - v0) / out_hw[0]) > 0.9
+    assert whole.A[0, 0] < 0.2 * clipped.A[0, 0]
+    # a region wholly inside the image is framed as before
+    far = np.linalg.inv(look_at((-0.3, 0.0, 0.6), (0.0, 0.0, 0.0)))
+    assert np.allclose(roi_warp(K, far, box, out_hw, image_hw=hw).A, roi_warp(K, far, box, out_hw).A)
+
+
 # -- the plugin's own reasoning, on constructed detections --------------------------------------------
 from domains.buttons.catalogue import BOARDS, BUTTONS  # noqa: E402
 from perception.posenet.plugin import PosenetPerception, prior_poses, slot_rule, support_prior  # noqa: E402
@@ -420,9 +443,11 @@ class _NoTruth:
         raise AssertionError(f"posenet asked the simulator for {item!r}")
 
 
-def _framed(warp: list, K, T_cam_table, box) -> tuple[np.ndarray, np.ndarray]:
+def _framed(warp: list, K, T_cam_table, box, hw=(720, 1280)) -> tuple[np.ndarray, np.ndarray]:
+    """Where the part of the region `box` inside an image of size `hw` lands in the input."""
     px = project(K, T_cam_table, box_corners(box))
-    px = np.c_[px, np.ones(len(px))] @ np.asarray(warp).T
+    lo, hi = np.maximum(px.min(0), 0), np.minimum(px.max(0), [hw[1] - 1, hw[0] - 1])
+    px = np.c_[[lo, hi], np.ones(2)] @ np.asarray(warp).T
     return px[:, :2].min(0), px[:, :2].max(0)
 
 
@@ -442,7 +467,7 @@ def test_a_network_that_crops_frames_the_setups_region_not_the_one_it_learned(ru
     for box in (predictor.roi_box, region_box(*around_marker)):
         _, timing = predictor.predict(rgb, f.K, f.T_cam_table, roi_box=box)
         lo, hi = _framed(timing["warp"], f.K, f.T_cam_table, box)
-        assert np.all(lo > -2) and hi[0] < w + 2 and hi[1] < h + 2  # all of the region in the input
+        assert np.all(lo > -2) and hi[0] < w + 2 and hi[1] < h + 2  # all of the region seen in the input
         assert max((hi[0] - lo[0]) / w, (hi[1] - lo[1]) / h) > 0.9  # and filling it
     with Cell(SceneSpec(seed=0, placements=())) as cell:
         frame = cell.render()

@@ -199,7 +199,7 @@ def warp_for(frame_K, T_cam_table, image_hw, preset: Preset, box, rng: np.random
             raise DatasetError(
                 "the roi preset needs each image's camera-to-table transform (cam_R_w2c in scene_camera)"
             )
-        return roi_warp(frame_K, T_cam_table, box, preset.input_hw, rot, scale, jitter)
+        return roi_warp(frame_K, T_cam_table, box, preset.input_hw, rot, scale, jitter, image_hw)
     return frame_warp(frame_K, image_hw, preset.input_hw, rot, scale)
 
 

@@ -106,11 +106,21 @@ def roi_warp(
     rot: float = 0.0,
     scale: float = 1.0,
     jitter: np.ndarray | None = None,
+    image_hw: tuple[int, int] | None = None,
 ) -> Warp:
     """Frame the table's region of interest, after the given augmentation. `jitter` (3,) moves the
-    rectangle by fractions of its width (x, y) and grows it (log scale), for training."""
+    rectangle by fractions of its width (x, y) and grows it (log scale), for training.
+
+    Given the `image_hw`, the region is framed only as far as it lies inside the image: a camera close
+    to the table and looking along it projects the region's near corners far beyond the image's edge
+    (on one near background 22,000 px below a 720 px image), and framing all of it shrank the parts
+    in the input to a few pixels, where the network found nothing."""
     aug = Warp(np.eye(3), rot, scale, (K[0, 2], K[1, 2]))
     px = project(K, T_cam_table, box_corners(roi_box))
+    if image_hw is not None:
+        h, w = image_hw
+        (x0, y0), (x1, y1) = np.maximum(px.min(0), 0.0), np.minimum(px.max(0), [w - 1.0, h - 1.0])
+        px = np.array([[x0, y0], [x1, y0], [x0, y1], [x1, y1]]) if x1 > x0 and y1 > y0 else px
     px = (np.c_[px, np.ones(len(px))] @ aug.M_aug.T)[:, :2]
     x0, y0, w = fit_rect(px, out_hw)
     if jitter is not None:

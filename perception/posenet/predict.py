@@ -84,7 +84,7 @@ class Predictor:
                 raise ValueError(
                     "this posenet crops the table's region: it needs the camera-to-table transform (marker)"
                 )
-            return roi_warp(K, T_cam_table, roi_box or self.roi_box, self.preset.input_hw)
+            return roi_warp(K, T_cam_table, roi_box or self.roi_box, self.preset.input_hw, image_hw=image_hw)
         return frame_warp(K, image_hw, self.preset.input_hw)
 
     @torch.inference_mode()

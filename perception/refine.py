@@ -46,7 +46,7 @@ SEATED_STAGES = ((0.002, 0.0005, 0.0, 0.0),)  # the slot fixes a seated button u
 # runs for 8 % of the cell set's boards (50 % at 1 px), and the frame rate is unchanged.
 LENGTH_TRY_PX = 0.3
 LENGTH_MARGIN_PX = 0.2
-MIN_IN_FRAME = 0.25  # a hypothesis with fewer of its edge points in the image is not judged
+MIN_IN_FRAME = 0.25  # a pose with fewer of its edge points in the image is not judged (costs the truncation)
 
 
 def edge_field(image_rgb: np.ndarray) -> np.ndarray:
@@ -255,6 +255,9 @@ def _search(points, pose, T_cam_table, K, padded, hw, stages) -> tuple[np.ndarra
         rotations = _turns(best[:3, :3], turns)
         values = costs(sample, rotations, best[:3, 3], offsets)
         t, m = np.unravel_index(int(np.argmin(values)), values.shape)
+        still = int(np.argmin(np.abs(turns))), int(np.argmin(np.abs(offsets).sum(axis=1)))
+        if values[t, m] >= values[still]:  # a tie (all of it beyond the image, say) is no reason to move
+            t, m = still
         moved = np.eye(4)
         moved[:3, :3], moved[:3, 3] = rotations[t], best[:3, 3] + offsets[m]
         best = moved
@@ -324,16 +327,9 @@ class EdgeAligner:
 
     def in_frame_cost(self, points: np.ndarray, pose: np.ndarray) -> float:
         """Mean edge distance (px) of model `points` at `pose` (table frame) over those that fall
-        inside the image; inf when fewer than MIN_IN_FRAME of them do."""
-        cam = (points @ pose[:3, :3].T + pose[:3, 3]) @ self.T_cam_table[:3, :3].T + self.T_cam_table[:3, 3]
-        z = np.maximum(cam[:, 2], 1e-6)
-        u = np.rint(self.K[0, 0] * cam[:, 0] / z + self.K[0, 2])
-        v = np.rint(self.K[1, 1] * cam[:, 1] / z + self.K[1, 2])
-        h, w = self.field.shape
-        inside = (cam[:, 2] > 1e-3) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
-        if inside.mean() < MIN_IN_FRAME:
-            return float("inf")
-        return float(self.field[v[inside].astype(int), u[inside].astype(int)].mean())
+        inside the image, as the search scores it (the truncation value when fewer than MIN_IN_FRAME
+        of them do)."""
+        return _search(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape, ())[1]
 
     def button(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A button standing on the table, slid onto its face rim."""

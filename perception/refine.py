@@ -228,20 +228,31 @@ def edge_fields(image_rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return field, padded_field(field)
 
 
+def _costs(local, rotations, centre, offsets, T_cam_table, K, padded, hw) -> np.ndarray:
+    """Mean edge distance of model points `local` for every candidate: each rotation (table frame)
+    about `centre`, moved by each of the `offsets` (table frame); -> (rotations, offsets)."""
+    A, b = T_cam_table[:3, :3], T_cam_table[:3, 3]
+    cam = (np.einsum("tij,nj->tni", A @ rotations, local) + (A @ centre + b)).astype(np.float32)
+    shift = (offsets @ A.T).astype(np.float32)
+    return _mean_distances(
+        cam, shift, padded, hw[1], hw[0], float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
+    )
+
+
+def _pose_cost(points, pose, T_cam_table, K, padded, hw) -> float:
+    """The search's score of one pose (table frame): mean edge distance over its points in the image."""
+    return float(_costs(points, pose[None, :3, :3], pose[:3, 3], np.zeros((1, 3)), T_cam_table, K, padded, hw)[0, 0])
+
+
 def _search(points, pose, T_cam_table, K, padded, hw, stages) -> tuple[np.ndarray, float, float]:
     """Best planar move of `pose` (table frame) for the points: (pose, mean distance before, after).
     `padded`: the image's `padded_field`, `hw` the image's height and width."""
-    h, w = hw
-    A, b = T_cam_table[:3, :3], T_cam_table[:3, 3]
-    intrinsics = (w, h, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
 
     def costs(local: np.ndarray, rotations: np.ndarray, centre: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-        cam = (np.einsum("tij,nj->tni", A @ rotations, local) + (A @ centre + b)).astype(np.float32)
-        shift = (offsets @ A.T).astype(np.float32)
-        return _mean_distances(cam, shift, padded, *intrinsics)
+        return _costs(local, rotations, centre, offsets, T_cam_table, K, padded, hw)
 
     def cost_at(T: np.ndarray) -> float:
-        return float(costs(points, T[None, :3, :3], T[:3, 3], np.zeros((1, 3)))[0, 0])
+        return _pose_cost(points, T, T_cam_table, K, padded, hw)
 
     start = cost_at(pose)
     best = pose.copy()
@@ -329,7 +340,7 @@ class EdgeAligner:
         """Mean edge distance (px) of model `points` at `pose` (table frame) over those that fall
         inside the image, as the search scores it (the truncation value when fewer than MIN_IN_FRAME
         of them do)."""
-        return _search(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape, ())[1]
+        return _pose_cost(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape)
 
     def button(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A button standing on the table, slid onto its face rim."""

@@ -303,8 +303,7 @@ def test_a_close_camera_looking_along_the_table_frames_only_the_region_inside_th
     whole = roi_warp(K, T_cam_table, box, out_hw)
     clipped = roi_warp(K, T_cam_table, box, out_hw, image_hw=hw)
     # the input holds the image's part of the region, filling it
-    lo, hi = np.maximum(px.min(0), 0), np.minimum(px.max(0), [hw[1] - 1, hw[0] - 1])
-    (u0, v0, _), (u1, v1, _) = np.array([[*lo, 1.0], [*hi, 1.0]]) @ clipped.matrix.T
+    (u0, v0), (u1, v1) = _framed(clipped.matrix, K, T_cam_table, box, hw)
     assert min(u0, v0) > -2 and u1 < out_hw[1] + 2 and v1 < out_hw[0] + 2
     assert max((u1 - u0) / out_hw[1], (v1 - v0) / out_hw[0]) > 0.9
     assert whole.A[0, 0] < 0.2 * clipped.A[0, 0]

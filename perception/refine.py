@@ -39,6 +39,12 @@ LYING_STAGES = (  # the first from each of twelve starting turns 30 degrees apar
     (0.001, 0.00025, np.radians(2), np.radians(0.5)),
 )
 SEATED_STAGES = ((0.002, 0.0005, 0.0, 0.0),)  # the slot fixes a seated button up to the board's own error
+# a board moved with the buttons in its slots (`EdgeAligner.board_holding`): from where it was fitted and
+# from where the buttons' detected centres put it, a few mm of slack for the centres' own error
+HOLDING_STAGES = (
+    (0.006, 0.001, np.radians(4), np.radians(1)),
+    (0.001, 0.0002, np.radians(1), np.radians(0.25)),
+)
 # Telling the boards' lengths apart (`EdgeAligner.board_length`): the other length is fitted only where,
 # slid by the half-length difference along the board and not searched, it already comes within
 # LENGTH_TRY_PX of the fitted one's mean edge distance, and it wins by LENGTH_MARGIN_PX or more. Every
@@ -335,6 +341,51 @@ class EdgeAligner:
             self.log.append({"label": label, "length_read": best[1], "edge_px": round(best[0], 3)})
             alternative = (label, pose, own - best[0])
         return best[1], best[2], alternative
+
+    def board_holding(self, label: str, pose: np.ndarray, buttons: list, shift: np.ndarray) -> np.ndarray:
+        """A fitted board moved with the buttons standing in its slots, as one rigid body onto the
+        edges of both. A board the image's edge cuts, or whose far end lies on the marker's white
+        border, shows few edges along its length and can settle 10-20 mm along it, where its holes
+        still meet the true ones (on the near AR test split, three clear buttons were seated in such a
+        board's slots 12-18 mm from where they stood); the buttons' heads, standing clear above it,
+        pin the slots. `buttons`: (label, seated pose) for each, table frame; `shift`: where their
+        detected centres put their slots, less where the board puts them (table frame, m). Searched
+        from the fitted pose with the buttons where it seats them, and from the pose `shift` moves it
+        to with the buttons there and in the slots either side (a board that settled a slot pitch
+        along, which fits the image's holes as well as the true one); the least joint edge distance
+        wins, the standstill on a tie."""
+        spec = BOARDS.get(label)
+        if spec is None or pose[2, 2] < 0.99 or not buttons:
+            return pose
+        slots_x = np.array([off[0, 3] for off in spec.slot_offsets().values()])
+        pitch = float(np.min(np.diff(np.sort(slots_x))))
+        board_points = _board_points(label, pose, self.camera)
+        moved = pose.copy()
+        moved[:2, 3] += shift[:2]
+        seen = [(name, seated.copy()) for name, seated in buttons]
+        for _, seated in seen:
+            seated[:2, 3] += shift[:2]
+        starts = [(pose, buttons)] + [(moved @ P.make((k * pitch, 0.0, 0.0)), seen) for k in (0, 1, -1)]
+        found = []
+        for start, held in starts:
+            parts, inverse = [board_points], np.linalg.inv(start)
+            for name, seated in held:
+                rel = inverse @ seated
+                if np.min(np.abs(slots_x - rel[0, 3])) > 0.002:  # beyond the board's slots
+                    break
+                parts.append(_button_points(_body(name), seated, self.camera) @ rel[:3, :3].T + rel[:3, 3])
+            else:
+                found.append(self._search(np.vstack(parts), start, HOLDING_STAGES))
+        best = min(found, key=lambda f: f[2])
+        self.log.append(
+            {
+                "label": label,
+                "holding": len(buttons),
+                "edge_px": [round(found[0][1], 3)] + [round(f[2], 3) for f in found],
+                "moved_mm": round(float(np.linalg.norm(best[0][:3, 3] - pose[:3, 3]) * 1000), 3),
+            }
+        )
+        return best[0] if best[2] < found[0][1] else pose
 
     def in_frame_cost(self, points: np.ndarray, pose: np.ndarray) -> float:
         """Mean edge distance (px) of model `points` at `pose` (table frame) over those that fall

@@ -49,6 +49,9 @@ SLOT_SNAP = 0.02
 # px of mean edge distance by which another resting hypothesis must beat the rule's choice (bench/rests.py:
 # the best margin on the validation split)
 REST_MARGIN_PX = 0.5
+# the least score of a button that moves the board it stands in (`_holding`): the shipped preset's
+# acting score, so a weak duplicate does not pull a board
+HOLDING_MIN_SCORE = 0.3
 # px: a face-away hypothesis may fit the edges this much worse than a facing one that shows no design
 # (validation split: the 9 it rightly replaced fitted from 0.34 better to 0.26 worse)
 FACE_AWAY_MARGIN_PX = 0.5
@@ -133,6 +136,13 @@ def seat_prior(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boa
     """The seated pose of the detected boards' slot this button stands in, or None: for each slot the
     ray through the detected centre is taken to the seated height, and the nearest slot within
     SLOT_SNAP of it wins."""
+    found = _slot_under(label, T_table_obj, T_table_cam, boards)
+    return None if found is None else found[1]
+
+
+def _slot_under(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boards: dict):
+    """`seat_prior`'s slot: (board name, seated pose, where the detected centre's ray meets the seated
+    height), or None."""
     spec = BUTTONS.get(label if label != "unknown_button" else "red_button")
     if spec is None:
         return None
@@ -144,12 +154,12 @@ def seat_prior(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boa
             on_ray = _ray_to_plane(T_table_cam, centre_cam, float(seated[2, 3]))
             lateral = float(np.linalg.norm((on_ray - seated[:3, 3])[:2]))
             if lateral < SLOT_SNAP and (best is None or lateral < best[0]):
-                best = (lateral, seated)
+                best = (lateral, bname, seated, on_ray)
     if best is None:
         return None
-    seated = best[1]
+    _, bname, seated, on_ray = best
     R = P.rot_z(_yaw_onto(T_table_obj[:3, :3], seated[:3, :3])) @ seated[:3, :3]
-    return P.make(seated[:3, 3], R)
+    return bname, P.make(seated[:3, 3], R), on_ray
 
 
 def inside_a_board(T_table_obj: np.ndarray | None, boards: dict) -> bool:
@@ -183,8 +193,10 @@ def prior_poses(
     otherwise lie inside the board: `inside_a_board`), else onto
     its most probable resting pose on the table; detections in `skip` (a part in the gripper) are left.
     With an `aligner` (perception/refine.py) each board is edge-aligned, and its length read from its
-    edges (`EdgeAligner.board_length`), before the buttons are seated on it, and each button left on
-    the table is edge-aligned too. With the `inventory` (the objects the cell holds, one of each) two
+    edges (`EdgeAligner.board_length`), then moved with the buttons the rule seats in it as one body
+    (`EdgeAligner.board_holding`: a cut board's edges hold it poorly along its length, its buttons'
+    heads do not), before the buttons are seated on it, and each button left on the table is
+    edge-aligned too. With the `inventory` (the objects the cell holds, one of each) two
     boards read as one while the other is not seen are told apart (`_one_of_each`). Returns (labels,
     poses): the labels with each board's as its edges read it."""
     out, labels = list(poses), list(labels)
@@ -197,19 +209,21 @@ def prior_poses(
                 labels[i], out[i], fitted[i] = aligner.board_length(labels[i], out[i])
     if inventory is not None:
         _one_of_each(labels, out, fitted, inventory)
-    boards: dict[str, np.ndarray] = {}
+    first: dict[str, int] = {}  # board name -> its best-scoring detection
     for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
         if labels[i] in BOARDS:
-            boards.setdefault(labels[i], out[i])
+            first.setdefault(labels[i], i)
+    boards = {name: out[i] for name, i in first.items()}
+    if aligner is not None:
+        for name, i in first.items():
+            out[i] = boards[name] = _holding(
+                aligner, name, boards[name], labels, scores, poses, T_table_cam, calibration, skip
+            )
     for i, label in enumerate(labels):
         if label in BOARDS or _spec(label) is None or i in skip:
             continue
-        rest = resting_pose_of(_spec(label), poses[i][:3, :3], calibration)
-        on_table = support_prior(label, poses[i], T_table_cam, calibration)
-        seat = seat_prior(label, poses[i], T_table_cam, boards)
-        seated = seat
-        if seated is not None and rest.name != "upright" and not inside_a_board(on_table, boards):
-            seated = None  # lying down beside the board, its ray only passing over a slot
+        rest, on_table, slot, seated = _seating(label, poses[i], T_table_cam, calibration, boards)
+        seat = None if slot is None else slot[1]
         out[i] = seated if seated is not None else on_table
         if aligner is None or out[i] is None:
             continue
@@ -221,6 +235,38 @@ def prior_poses(
         elif seated is None and rest.name == "upright":
             out[i] = aligner.button(label, out[i])
     return labels, out
+
+
+def _seating(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, calibration, boards: dict):
+    """A button's resting hypotheses under the rule: (its most probable catalogue rest, that rest on
+    the table, the slot its ray passes (`_slot_under`) or None, and that slot where the rule seats it
+    there: upright, or lying inside a board's block where nothing lies)."""
+    rest = resting_pose_of(_spec(label), T_table_obj[:3, :3], calibration)
+    on_table = support_prior(label, T_table_obj, T_table_cam, calibration)
+    slot = _slot_under(label, T_table_obj, T_table_cam, boards)
+    seated = None if slot is None else slot[1]
+    if seated is not None and rest.name != "upright" and not inside_a_board(on_table, boards):
+        seated = None  # lying down beside the board, its ray only passing over a slot
+    return rest, on_table, slot, seated
+
+
+def _holding(aligner, name: str, board: np.ndarray, labels, scores, poses, T_table_cam, calibration, skip):
+    """The board `name` refitted with the buttons the rule seats in it (`EdgeAligner.board_holding`):
+    each detection at HOLDING_MIN_SCORE or more, the best-scoring one a slot."""
+    held: dict[int, tuple] = {}  # slot (mm along the board) -> (score, label, seated, on ray)
+    for j, label in enumerate(labels):
+        if label in BOARDS or _spec(label) is None or j in skip or scores[j] < HOLDING_MIN_SCORE:
+            continue
+        _, _, slot, seated = _seating(label, poses[j], T_table_cam, calibration, {name: board})
+        if seated is None:
+            continue
+        key = round(float(np.linalg.solve(board, np.append(seated[:3, 3], 1.0))[0]) * 1000)  # mm along it
+        if key not in held or held[key][0] < scores[j]:
+            held[key] = (scores[j], label, seated, slot[2])
+    if not held:
+        return board
+    shift = np.mean([on_ray - seated[:3, 3] for _, _, seated, on_ray in held.values()], axis=0)
+    return aligner.board_holding(name, board, [(label, seated) for _, label, seated, _ in held.values()], shift)
 
 
 def _one_of_each(labels: list, poses: list, fitted: dict, inventory) -> None:

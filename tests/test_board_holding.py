@@ -1,0 +1,82 @@
+"""A board the image shows only part of is pinned by the buttons standing in its slots: alone, its
+edges hold it 17-34 mm along its length from where it is; moved with its buttons as one body, it and
+the buttons come back within a millimetre or two."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.scene import Placement
+from domains import pose as P
+from domains.buttons.catalogue import BOARDS
+from perception.posenet.plugin import prior_poses
+from perception.refine import EdgeAligner
+from tests.views import table_view
+
+# the board3 runs across the image (the camera looks along the world x axis), so columns cut it
+PLACED = (
+    Placement("board3", (0.46, -0.12), -np.pi / 2 + 0.1, "flat"),
+    Placement("safety_button", slot="board3_slot2"),
+    Placement("red_button", slot="board3_slot3"),
+)
+BUTTONS = ("safety_button", "red_button")
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return table_view(PLACED)
+
+
+def _columns(image, K, T_cam_table, board, lo: float, hi: float):
+    """The image between the columns where the board's axis is at `lo` and `hi` (m along it)."""
+    u = []
+    for x in (lo, hi):
+        p = (T_cam_table @ board @ np.array([x, 0.0, 0.0, 1.0]))[:3]
+        u.append(K[0, 0] * p[0] / p[2] + K[0, 2])
+    a, b = (int(v) for v in sorted(u))
+    K2 = K.copy()
+    K2[0, 2] -= a
+    return np.ascontiguousarray(image[:, a:b]), K2
+
+
+def _error_mm(found: np.ndarray, truth: np.ndarray, name: str) -> float:
+    if name in BOARDS:
+        found, truth = BOARDS[name].canonical(found), BOARDS[name].canonical(truth)
+    return P.error(found, truth)[0] * 1000
+
+
+@pytest.mark.parametrize(
+    "span, along",
+    [
+        ((-0.06, 0.06), 0.018),  # both ends beyond the image: the sides say nothing along the board
+        ((-0.06, 0.06), -0.018),
+        ((-0.09, 0.03), 0.019),  # one end shows, but alone the board settles beyond its next hole
+    ],
+)
+def test_a_cut_board_is_moved_onto_the_buttons_standing_in_its_slots(scene, span, along):
+    image, K, T_cam_table, truth = scene
+    T_table_cam = np.linalg.inv(T_cam_table)
+    cut, cut_K = _columns(image, K, T_cam_table, truth["board3"], *span)
+    guess = truth["board3"] @ P.make((along, 0.0, 0.0), P.rot_z(np.radians(2)))
+    _, alone = prior_poses(["board3"], [0.9], [guess], T_table_cam, aligner=EdgeAligner(cut, cut_K, T_cam_table))
+    assert _error_mm(alone[0], truth["board3"], "board3") > 15.0  # the fault this mends
+    seen = [P.make((0.001, -0.001, 0.0)) @ truth[name] for name in BUTTONS]  # the network's, a mm off
+    aligner = EdgeAligner(cut, cut_K, T_cam_table)
+    _, held = prior_poses(["board3", *BUTTONS], [0.9, 0.9, 0.8], [guess, *seen], T_table_cam, aligner=aligner)
+    assert _error_mm(held[0], truth["board3"], "board3") < 1.5, aligner.log
+    for name, pose in zip(BUTTONS, held[1:], strict=True):
+        assert _error_mm(pose, truth[name], name) < 2.0, (name, aligner.log)
+
+
+def test_a_board_its_edges_place_is_not_pulled_by_a_button_seen_off_centre(scene):
+    """A whole board, and a button the network puts 12 mm from its slot (a weak detection of a seated
+    button's head): the board stays where its edges are, and the button is seated in its slot."""
+    image, K, T_cam_table, truth = scene
+    T_table_cam = np.linalg.inv(T_cam_table)
+    guess = truth["board3"] @ P.make((0.003, 0.002, 0.0), P.rot_z(np.radians(2)))
+    off = truth["board3"] @ P.make((0.012, 0.0, 0.0)) @ np.linalg.inv(truth["board3"]) @ truth["red_button"]
+    aligner = EdgeAligner(image, K, T_cam_table)
+    _, out = prior_poses(["board3", "red_button"], [0.9, 0.5], [guess, off], T_table_cam, aligner=aligner)
+    assert _error_mm(out[0], truth["board3"], "board3") < 1.5, aligner.log
+    assert _error_mm(out[1], truth["red_button"], "red_button") < 2.0, aligner.log

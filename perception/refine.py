@@ -52,6 +52,10 @@ HOLDING_STAGES = (
 # runs for 8 % of the cell set's boards (50 % at 1 px), and the frame rate is unchanged.
 LENGTH_TRY_PX = 0.3
 LENGTH_MARGIN_PX = 0.2
+# px: a board outline left this far from the image's edges has found no board (fits of boards in view
+# run 0.3-3.6 px, the truncation is 6): its length is not read from them (two near AR images of one
+# background renamed a detection 0.3 m off the table, fitting 5.1 px, and so hid the board it named)
+BOARD_SEEN_PX = 4.0
 MIN_IN_FRAME = 0.25  # a pose with fewer of its edge points in the image is not judged (costs the truncation)
 
 
@@ -318,7 +322,8 @@ class EdgeAligner:
         split, 30 of the 33 boards the shipped net missed). Slid half the difference in length towards
         either end, the other board's outline lies on the same holes and sides; whichever shows the
         smaller mean edge distance over its points inside the image wins by LENGTH_MARGIN_PX (points
-        beyond the edge say nothing about either length), else the network's label stands."""
+        beyond the edge say nothing about either length), else the network's label stands; so it does
+        where the other's fit, too, is beyond BOARD_SEEN_PX (no board there to measure)."""
         if label not in BOARDS or pose[2, 2] < 0.99:
             return label, pose, None
         own = self.in_frame_cost(_board_points(label, pose, self.camera), pose)
@@ -326,21 +331,40 @@ class EdgeAligner:
         for other in BOARDS:
             if other == label:
                 continue
-            half = (BOARDS[other].size[0] - BOARDS[label].size[0]) / 2
-            starts = [pose @ P.make((s, 0.0, 0.0)) for s in (half, -half)]  # along the board's length
-            tried = [self.in_frame_cost(_board_points(other, T, self.camera), T) for T in starts]
-            if not min(tried) <= own + LENGTH_TRY_PX:
+            fit = self._other_length(label, other, pose, own + LENGTH_TRY_PX)
+            if fit is None:
                 continue
-            start = starts[int(np.argmin(tried))]
-            fitted, _, _ = self._search(_board_points(other, start, self.camera), start, BOARD_STAGES[1:])
-            cost = self.in_frame_cost(_board_points(other, fitted, self.camera), fitted)
-            if cost < best[0] - LENGTH_MARGIN_PX:
+            fitted, cost = fit
+            if cost < best[0] - LENGTH_MARGIN_PX and cost < BOARD_SEEN_PX:
                 best = (cost, other, fitted)
             alternative = (other, fitted, cost - own)
         if best[1] != label:
             self.log.append({"label": label, "length_read": best[1], "edge_px": round(best[0], 3)})
             alternative = (label, pose, own - best[0])
         return best[1], best[2], alternative
+
+    def other_length(self, label: str, pose: np.ndarray) -> tuple | None:
+        """The other board's fit on a fitted board's holes, however it compares: (label, pose, its
+        mean edge distance less this one's, px), as `board_length`'s alternative; None for a part that
+        is no flat board."""
+        if label not in BOARDS or pose[2, 2] < 0.99:
+            return None
+        own = self.in_frame_cost(_board_points(label, pose, self.camera), pose)
+        other = next(b for b in BOARDS if b != label)
+        fitted, cost = self._other_length(label, other, pose, np.inf)
+        return other, fitted, cost - own
+
+    def _other_length(self, label: str, other: str, pose: np.ndarray, within: float) -> tuple | None:
+        """Board `other` fitted from `pose` (board `label`'s fit) slid half the length difference
+        towards either end, where the better slide, unsearched, costs `within` px or less: (pose, px)."""
+        half = (BOARDS[other].size[0] - BOARDS[label].size[0]) / 2
+        starts = [pose @ P.make((s, 0.0, 0.0)) for s in (half, -half)]  # along the board's length
+        tried = [self.in_frame_cost(_board_points(other, T, self.camera), T) for T in starts]
+        if not min(tried) <= within:
+            return None
+        start = starts[int(np.argmin(tried))]
+        fitted, _, _ = self._search(_board_points(other, start, self.camera), start, BOARD_STAGES[1:])
+        return fitted, self.in_frame_cost(_board_points(other, fitted, self.camera), fitted)
 
     def board_holding(self, label: str, pose: np.ndarray, buttons: list, shift: np.ndarray) -> np.ndarray:
         """A fitted board moved with the buttons standing in its slots, as one rigid body onto the

@@ -90,6 +90,29 @@ def test_a_board_the_image_edge_cuts_past_its_holes_is_named_by_the_inventory(sc
     assert _error_mm(poses[0], truth["board2"], "board2") < 1.5
 
 
+def test_a_weak_detection_of_the_other_board_does_not_hide_it(scene):
+    """The evaluation keeps detections down to a score of 0.05: a weak, stray one with the missing
+    board's name (here on the bare table) is not that board seen, and the cut board is still named."""
+    image, K, T_cam_table, truth = scene
+    T_table_cam = np.linalg.inv(T_cam_table)
+    cut_image, cut_K = _cut_past_the_holes(image, K, T_cam_table, truth["board3"])
+    guesses = [
+        P.make((0.002, 0.001, 0.0)) @ truth["board2"],
+        _read_as(truth["board3"], "board2", "board3", -1.0),
+        P.make((0.25, 0.0, truth["board2"][2, 3]), P.rot_z(0.4)),  # a stray board3 at 0.07
+    ]
+    labels, poses = prior_poses(
+        ["board2", "board2", "board3"],
+        [0.8, 0.9, 0.07],
+        guesses,
+        T_table_cam,
+        aligner=EdgeAligner(cut_image, cut_K, T_cam_table),
+        inventory=("board2", "board3"),
+    )
+    assert labels[:2] == ["board2", "board3"]
+    assert _error_mm(poses[1], truth["board3"], "board3") < 2.0
+
+
 def test_a_look_alike_whose_face_is_beyond_the_image_edge_is_unknown():
     """A red button standing 0.5 m in front of the camera; a blank image: its face is read as nothing,
     so the network's label stands while the face is in the image, and not once the face has left it."""

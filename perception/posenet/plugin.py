@@ -199,7 +199,7 @@ def prior_poses(
     edge-aligned too. With the `inventory` (the objects the cell holds, one of each) two
     boards read as one while the other is not seen are told apart (`_one_of_each`). Returns (labels,
     poses): the labels with each board's as its edges read it."""
-    out, labels = list(poses), list(labels)
+    out, labels, network = list(poses), list(labels), list(labels)
     fitted: dict[int, tuple | None] = {}  # aligned boards: index -> the other length's fit
     for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
         if labels[i] in BOARDS:
@@ -208,7 +208,7 @@ def prior_poses(
                 out[i] = aligner.board(labels[i], out[i])
                 labels[i], out[i], fitted[i] = aligner.board_length(labels[i], out[i])
     if inventory is not None:
-        _one_of_each(labels, out, fitted, inventory)
+        _one_of_each(labels, network, scores, out, fitted, inventory, aligner)
     first: dict[str, int] = {}  # board name -> its best-scoring detection
     for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
         if labels[i] in BOARDS:
@@ -269,14 +269,29 @@ def _holding(aligner, name: str, board: np.ndarray, labels, scores, poses, T_tab
     return aligner.board_holding(name, board, [(label, seated) for _, label, seated, _ in held.values()], shift)
 
 
-def _one_of_each(labels: list, poses: list, fitted: dict, inventory) -> None:
+def _one_of_each(labels: list, network: list, scores: list, poses: list, fitted: dict, inventory, aligner) -> None:
     """Where two boards apart carry one name and the inventory's other board is not seen, one of them
-    is that board: the one whose edges tell the two lengths apart least (a board the image's edge cuts
-    beyond its last hole shows either length equally), refitted with the other outline. In place."""
+    is that board: the one the network gave that name, where exactly one was (its edges overruled
+    it, as a cut board's do: on its first two holes a board3 fits as a board2), else the one whose
+    edges tell the two lengths apart least (a board the image's edge cuts beyond its last hole shows
+    either length equally); refitted with the other outline. Only the detections at HOLDING_MIN_SCORE
+    or more take part, as boards or as names seen: the evaluation keeps every detection down to 0.05
+    for its ranking, the plugin only those it recalls for an object it misses (with weak ones too,
+    near AR ADD-S test / val 98.41 / 98.09 % against 98.46 / 98.20). In place."""
+    seen = {labels[i] for i in range(len(labels)) if scores[i] >= HOLDING_MIN_SCORE}
     for name in BOARDS:
-        same = [i for i in fitted if labels[i] == name and fitted[i] is not None]
-        missing = [b for b in BOARDS if b != name and b in inventory and b not in labels]
-        if len([i for i in fitted if labels[i] == name]) < 2 or not missing or not same:
+        strong = [i for i in fitted if labels[i] == name and scores[i] >= HOLDING_MIN_SCORE]
+        missing = [b for b in BOARDS if b != name and b in inventory and b not in seen]
+        if len(strong) < 2 or not missing:
+            continue
+        for i in strong:
+            if fitted[i] is None:  # its other length was not fitted: the slide alone was far worse
+                fitted[i] = aligner.other_length(labels[i], poses[i])
+        same = [i for i in strong if fitted[i] is not None]
+        named = [i for i in same if network[i] == fitted[i][0]]
+        if len(named) == 1:
+            same = named
+        if not same:
             continue
         i = min(same, key=lambda i: fitted[i][2])
         other, pose, _ = fitted[i]

@@ -31,7 +31,7 @@ from perception.aruco import MarkerNotFoundError, detect, detect_table, find_mar
 from perception.faces import FaceReading, read_face
 from perception.plugin import Detection, Observation, Perception, TruthSource
 from perception.posenet.data import region_box
-from perception.refine import EdgeAligner, edge_fields
+from perception.refine import EdgeAligner, body_outline, edge_fields
 from perception.visibility import MIN_FACE_PX, face_px_in_frame, face_visible
 
 # cell_lite.pt (the cell set alone, sessions 7-10) stays beside it for the rows measured with it
@@ -56,6 +56,9 @@ HOLDING_MIN_SCORE = 0.3
 # (validation split: the 9 it rightly replaced fitted from 0.34 better to 0.26 worse)
 FACE_AWAY_MARGIN_PX = 0.5
 REST_BOX_WEIGHT_PX = 2.0  # px of edge distance one unit of box IoU is worth (the same sweep)
+# px by which a button placed as the other size class must fit better to be renamed (`_by_size`)
+SIZE_MARGIN_PX = 1.0
+SIZE_TRY_PX = 1.0  # the other size is placed in full only where, unsearched, it comes this close
 MARKER_ID, MARKER_SIZE = 0, 0.06
 
 
@@ -196,7 +199,8 @@ def prior_poses(
     edges (`EdgeAligner.board_length`), then moved with the buttons the rule seats in it as one body
     (`EdgeAligner.board_holding`: a cut board's edges hold it poorly along its length, its buttons'
     heads do not), before the buttons are seated on it, and each button left on the table is
-    edge-aligned too. With the `inventory` (the objects the cell holds, one of each) two
+    edge-aligned too; with the network's `boxes`, a button whose other size class fits the image
+    better takes that name (`_by_size`). With the `inventory` (the objects the cell holds, one of each) two
     boards read as one while the other is not seen are told apart (`_one_of_each`). Returns (labels,
     poses): the labels with each board's as its edges read it."""
     out, labels, network = list(poses), list(labels), list(labels)
@@ -222,19 +226,77 @@ def prior_poses(
     for i, label in enumerate(labels):
         if label in BOARDS or _spec(label) is None or i in skip:
             continue
-        rest, on_table, slot, seated = _seating(label, poses[i], T_table_cam, calibration, boards)
-        seat = None if slot is None else slot[1]
-        out[i] = seated if seated is not None else on_table
-        if aligner is None or out[i] is None:
-            continue
-        rule = "seated" if seated is not None else rest.name
         box = None if boxes is None else boxes[i]
-        chosen = verify_rest(aligner, label, poses[i], T_table_cam, boards, seat, rule, box)
-        if chosen is not None:
-            out[i] = chosen
-        elif seated is None and rest.name == "upright":
-            out[i] = aligner.button(label, out[i])
+
+        def place(name: str, i: int = i, box=box) -> np.ndarray | None:
+            return _place(name, poses[i], T_table_cam, calibration, boards, aligner, box)
+
+        out[i] = place(label)
+        if aligner is not None and box is not None and out[i] is not None:
+            labels[i], out[i] = _by_size(aligner, label, out[i], box, place)
     return labels, out
+
+
+def _place(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, calibration, boards: dict, aligner, box):
+    """One button's pose under the prior (table frame): seated, or resting on the table, and with an
+    `aligner` its resting hypothesis verified (`verify_rest`) and moved onto its edges."""
+    rest, on_table, slot, seated = _seating(label, T_table_obj, T_table_cam, calibration, boards)
+    pose = seated if seated is not None else on_table
+    if aligner is None or pose is None:
+        return pose
+    rule = "seated" if seated is not None else rest.name
+    chosen = verify_rest(aligner, label, T_table_obj, T_table_cam, boards, None if slot is None else slot[1], rule, box)
+    if chosen is not None:
+        return chosen
+    if seated is None and rest.name == "upright":
+        return aligner.button(label, pose)
+    return pose
+
+
+def _size_score(aligner, label: str, pose: np.ndarray, box) -> float:
+    """How well a placed button's whole body fits the image: mean edge distance (px) less
+    REST_BOX_WEIGHT_PX per unit of its hull's IoU with the network's box, as `rest_choice` weighs them."""
+    name = _spec(label).name
+    cost = aligner.in_frame_cost(body_outline(name, pose, aligner.camera), pose)
+    return cost - REST_BOX_WEIGHT_PX * _box_iou(aligner, label, pose, box)
+
+
+def _by_size(aligner, label: str, pose: np.ndarray, box, place) -> tuple[str, np.ndarray]:
+    """A button's size class checked on the table: a red or arrow button near the camera looks like a
+    safety button further off (on the near AR validation split five red buttons and an unknown one,
+    their boxes right, were named safety buttons at scores 0.57-0.69), but the table fixes the depth,
+    and at the depth it puts them a safety button's head (40 mm across) and a look-alike's (28 mm)
+    project apart. The part is placed as the other size too (a look-alike as `unknown_button`, for its
+    face to name) and takes that name where its body fits the image better by SIZE_MARGIN_PX (same
+    split: wrong sizes 3.0-4.3 worse, right ones 0.8-2.5 better). `place`: name -> pose, as
+    `_place`. Not for a part whose box the image's edge cuts, where part of a safety button's outline
+    fits a look-alike's body (near AR test split, a safety button 39 % in view). Returns (label, pose)."""
+    h, w = aligner.field.shape
+    if _spec(label).name not in BUTTONS or box[0] < 0 or box[1] < 0 or box[2] > w or box[3] > h:
+        return label, pose
+    other = UNKNOWN_BUTTON if _spec(label).name == "safety_button" else "safety_button"
+    own = _size_score(aligner, label, pose, box)
+    # the other size unsearched where this one stands: placing it in full costs what this one did
+    start = pose.copy()
+    start[2, 3] += _rest_height(other, pose) - _rest_height(label, pose)
+    tried = _size_score(aligner, other, start, box)
+    if not tried <= own + SIZE_TRY_PX:
+        return label, pose
+    alternative = place(other)
+    if alternative is None:
+        return label, pose
+    alt = _size_score(aligner, other, alternative, box)
+    aligner.log.append(
+        {"label": label, "size_px": {label: round(own, 3), other: round(alt, 3), "tried": round(tried, 3)}}
+    )
+    return (other, alternative) if alt < own - SIZE_MARGIN_PX else (label, pose)
+
+
+def _rest_height(label: str, pose: np.ndarray) -> float:
+    """The height (m) of a button's centre in the catalogue resting pose whose tilt is nearest
+    `pose`'s: where the other size class stands at the same spot."""
+    rests = _spec(label).resting_poses
+    return float(min(rests, key=lambda r: abs(_tilt(r.pose[:3, :3]) - _tilt(pose[:3, :3]))).pose[2, 3])
 
 
 def _seating(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, calibration, boards: dict):

@@ -9,10 +9,9 @@ import pytest
 
 from app.scene import Placement
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS
 from perception.posenet.plugin import prior_poses
 from perception.refine import EdgeAligner
-from tests.views import table_view
+from tests.views import error_mm, table_view
 
 # the board3 runs across the image (the camera looks along the world x axis), so columns cut it
 PLACED = (
@@ -40,12 +39,6 @@ def _columns(image, K, T_cam_table, board, lo: float, hi: float):
     return np.ascontiguousarray(image[:, a:b]), K2
 
 
-def _error_mm(found: np.ndarray, truth: np.ndarray, name: str) -> float:
-    if name in BOARDS:
-        found, truth = BOARDS[name].canonical(found), BOARDS[name].canonical(truth)
-    return P.error(found, truth)[0] * 1000
-
-
 @pytest.mark.parametrize(
     "span, along",
     [
@@ -60,13 +53,13 @@ def test_a_cut_board_is_moved_onto_the_buttons_standing_in_its_slots(scene, span
     cut, cut_K = _columns(image, K, T_cam_table, truth["board3"], *span)
     guess = truth["board3"] @ P.make((along, 0.0, 0.0), P.rot_z(np.radians(2)))
     _, alone = prior_poses(["board3"], [0.9], [guess], T_table_cam, aligner=EdgeAligner(cut, cut_K, T_cam_table))
-    assert _error_mm(alone[0], truth["board3"], "board3") > 15.0  # the fault this mends
+    assert error_mm(alone[0], truth["board3"], "board3") > 15.0  # the fault this mends
     seen = [P.make((0.001, -0.001, 0.0)) @ truth[name] for name in BUTTONS]  # the network's, a mm off
     aligner = EdgeAligner(cut, cut_K, T_cam_table)
     _, held = prior_poses(["board3", *BUTTONS], [0.9, 0.9, 0.8], [guess, *seen], T_table_cam, aligner=aligner)
-    assert _error_mm(held[0], truth["board3"], "board3") < 1.5, aligner.log
+    assert error_mm(held[0], truth["board3"], "board3") < 1.5, aligner.log
     for name, pose in zip(BUTTONS, held[1:], strict=True):
-        assert _error_mm(pose, truth[name], name) < 2.0, (name, aligner.log)
+        assert error_mm(pose, truth[name], name) < 2.0, (name, aligner.log)
 
 
 def test_a_board_its_edges_place_is_not_pulled_by_a_button_seen_off_centre(scene):
@@ -78,5 +71,5 @@ def test_a_board_its_edges_place_is_not_pulled_by_a_button_seen_off_centre(scene
     off = truth["board3"] @ P.make((0.012, 0.0, 0.0)) @ np.linalg.inv(truth["board3"]) @ truth["red_button"]
     aligner = EdgeAligner(image, K, T_cam_table)
     _, out = prior_poses(["board3", "red_button"], [0.9, 0.5], [guess, off], T_table_cam, aligner=aligner)
-    assert _error_mm(out[0], truth["board3"], "board3") < 1.5, aligner.log
-    assert _error_mm(out[1], truth["red_button"], "red_button") < 2.0, aligner.log
+    assert error_mm(out[0], truth["board3"], "board3") < 1.5, aligner.log
+    assert error_mm(out[1], truth["red_button"], "red_button") < 2.0, aligner.log

@@ -14,7 +14,7 @@ from domains.buttons.catalogue import BOARDS, BUTTONS
 from perception.posenet.plugin import prior_poses, read_faces
 from perception.refine import EdgeAligner
 from perception.visibility import face_px_in_frame
-from tests.views import table_view
+from tests.views import error_mm, table_view
 
 # the board3 runs across the image (the camera looks along the world x axis), so one column cuts it
 SPOTS = {"board2": ((0.42, 0.14), 0.3), "board3": ((0.46, -0.12), -np.pi / 2 + 0.1)}
@@ -32,11 +32,6 @@ def _read_as(truth: np.ndarray, as_name: str, true_name: str, end: float) -> np.
     return P.make((0.003, -0.002, 0.0)) @ truth @ P.make((end * half, 0.0, 0.0), P.rot_z(np.radians(4)))
 
 
-def _error_mm(found: np.ndarray, truth: np.ndarray, name: str) -> float:
-    shift, _ = P.error(BOARDS[name].canonical(found), BOARDS[name].canonical(truth))
-    return shift * 1000
-
-
 def test_a_board_taken_for_the_other_length_is_named_by_its_edges(scene):
     image, K, T_cam_table, truth = scene
     T_table_cam = np.linalg.inv(T_cam_table)
@@ -46,12 +41,12 @@ def test_a_board_taken_for_the_other_length_is_named_by_its_edges(scene):
             guess = _read_as(truth[true_name], as_name, true_name, end)
             labels, poses = prior_poses([as_name], [0.9], [guess], T_table_cam, aligner=aligner)
             assert labels == [true_name], (true_name, end, aligner.log)
-            assert _error_mm(poses[0], truth[true_name], true_name) < 1.5
+            assert error_mm(poses[0], truth[true_name], true_name) < 1.5
     # a board read with its own name keeps it
     for name in BOARDS:
         guess = P.make((0.003, -0.002, 0.0)) @ truth[name] @ P.make(rotation=P.rot_z(np.radians(4)))
         labels, poses = prior_poses([name], [0.9], [guess], T_table_cam, aligner=EdgeAligner(image, K, T_cam_table))
-        assert labels == [name] and _error_mm(poses[0], truth[name], name) < 1.5
+        assert labels == [name] and error_mm(poses[0], truth[name], name) < 1.5
 
 
 def _cut_past_the_holes(image, K, T_cam_table, board3):
@@ -86,8 +81,8 @@ def test_a_board_the_image_edge_cuts_past_its_holes_is_named_by_the_inventory(sc
         inventory=("board2", "board3"),
     )
     assert labels == ["board2", "board3"]
-    assert _error_mm(poses[1], truth["board3"], "board3") < 2.0
-    assert _error_mm(poses[0], truth["board2"], "board2") < 1.5
+    assert error_mm(poses[1], truth["board3"], "board3") < 2.0
+    assert error_mm(poses[0], truth["board2"], "board2") < 1.5
 
 
 def test_a_weak_detection_of_the_other_board_does_not_hide_it(scene):
@@ -110,7 +105,7 @@ def test_a_weak_detection_of_the_other_board_does_not_hide_it(scene):
         inventory=("board2", "board3"),
     )
     assert labels[:2] == ["board2", "board3"]
-    assert _error_mm(poses[1], truth["board3"], "board3") < 2.0
+    assert error_mm(poses[1], truth["board3"], "board3") < 2.0
 
 
 def test_a_look_alike_whose_face_is_beyond_the_image_edge_is_unknown():

@@ -17,3 +17,14 @@ def table_view(placements) -> tuple:
         to_table = np.linalg.inv(cell.marker_pose())
         truth = {p.name: to_table @ cell.pose(p.name) for p in placements}
         return cell.render().rgb, cell.scene.camera.intrinsics.K, T_cam_table, truth
+
+
+def error_mm(found, truth, name: str) -> float:
+    """Position error (mm) of a found pose against the true one; a board's in the world-frame slot
+    rule's frame (`BoardSpec.canonical`), since the camera cannot tell its ends apart."""
+    from domains import pose as P
+    from domains.buttons.catalogue import BOARDS
+
+    if name in BOARDS:
+        found, truth = BOARDS[name].canonical(found), BOARDS[name].canonical(truth)
+    return P.error(found, truth)[0] * 1000

@@ -77,6 +77,13 @@ def hull_vertices(name: str) -> np.ndarray:
     return np.asarray(bop.model_mesh(name).convex_hull.vertices, float)
 
 
+def cut_by_image(box, hw: tuple[int, int]) -> bool:
+    """Whether a box (x0, y0, x1, y1, px) reaches beyond an image of size `hw` (height, width): the
+    part it frames is cut by the image's edge."""
+    h, w = hw
+    return bool(box[0] < 0 or box[1] < 0 or box[2] > w or box[3] > h)
+
+
 def hull_box(name: str, T_cam_obj: np.ndarray, K: np.ndarray) -> np.ndarray:
     """The full 2D box (x0, y0, x1, y1 px) of the model at `T_cam_obj`: what the network is trained to
     predict, and what a pose is held against."""

@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from perception import bop
 from perception.metrics import add, adi, average_precision, iou
-from perception.posenet.data import MIN_VISIBLE, dataset_roots, hull_box, read_split
+from perception.posenet.data import MIN_VISIBLE, cut_by_image, dataset_roots, hull_box, read_split
 from perception.posenet.plugin import read_faces, table_poses
 from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
 from perception.refine import EdgeAligner
@@ -288,8 +288,7 @@ def _match(
     order = np.argsort([-d.score for d in dets], kind="stable")
     boxes = [d.box for d in dets] if boxes is None else boxes
     ious = iou(np.array(boxes, float).reshape(-1, 4), gt_boxes) if dets and gts else None
-    h, w = f.rgb.shape[:2]
-    cut = [bool(b[0] < 0 or b[1] < 0 or b[2] > w or b[3] > h) for b in gt_boxes]
+    cut = [cut_by_image(b, f.rgb.shape[:2]) for b in gt_boxes]
     gt_rows = [
         {"gt_cls": g.cls, "pred_cls": -1, "score": 0.0, "ignored": g.visible < MIN_VISIBLE}
         | {"visible": g.visible, "cut": c}

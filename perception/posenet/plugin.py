@@ -30,7 +30,7 @@ from perception import lens
 from perception.aruco import MarkerNotFoundError, detect, detect_table, find_markers
 from perception.faces import FaceReading, read_face
 from perception.plugin import Detection, Observation, Perception, TruthSource
-from perception.posenet.data import region_box
+from perception.posenet.data import cut_by_image, region_box
 from perception.refine import EdgeAligner, body_outline, edge_fields
 from perception.visibility import MIN_FACE_PX, face_px_in_frame, face_visible
 
@@ -49,9 +49,10 @@ SLOT_SNAP = 0.02
 # px of mean edge distance by which another resting hypothesis must beat the rule's choice (bench/rests.py:
 # the best margin on the validation split)
 REST_MARGIN_PX = 0.5
-# the least score of a button that moves the board it stands in (`_holding`): the shipped preset's
-# acting score, so a weak duplicate does not pull a board
-HOLDING_MIN_SCORE = 0.3
+# the shipped preset's acting score: the least score of a button that moves the board it stands in
+# (`_holding`: a weak duplicate does not pull a board) and of a detection the inventory rule counts
+# (`_one_of_each`)
+ACTING_SCORE = 0.3
 # px: a face-away hypothesis may fit the edges this much worse than a facing one that shows no design
 # (validation split: the 9 it rightly replaced fitted from 0.34 better to 0.26 worse)
 FACE_AWAY_MARGIN_PX = 0.5
@@ -135,17 +136,10 @@ def support_prior(
     return P.make(_ray_to_plane(T_table_cam, centre_cam, float(rest.pose[2, 3])), R)
 
 
-def seat_prior(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boards: dict) -> np.ndarray | None:
-    """The seated pose of the detected boards' slot this button stands in, or None: for each slot the
-    ray through the detected centre is taken to the seated height, and the nearest slot within
-    SLOT_SNAP of it wins."""
-    found = _slot_under(label, T_table_obj, T_table_cam, boards)
-    return None if found is None else found[1]
-
-
 def _slot_under(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boards: dict):
-    """`seat_prior`'s slot: (board name, seated pose, where the detected centre's ray meets the seated
-    height), or None."""
+    """The slot of the detected boards this button stands in: for each slot the ray through the
+    detected centre is taken to the seated height, and the nearest slot within SLOT_SNAP of it wins.
+    (board name, the seated pose, where the ray meets the seated height), or None."""
     spec = BUTTONS.get(label if label != "unknown_button" else "red_button")
     if spec is None:
         return None
@@ -271,8 +265,7 @@ def _by_size(aligner, label: str, pose: np.ndarray, box, place) -> tuple[str, np
     split: wrong sizes 3.0-4.3 worse, right ones 0.8-2.5 better). `place`: name -> pose, as
     `_place`. Not for a part whose box the image's edge cuts, where part of a safety button's outline
     fits a look-alike's body (near AR test split, a safety button 39 % in view). Returns (label, pose)."""
-    h, w = aligner.field.shape
-    if _spec(label).name not in BUTTONS or box[0] < 0 or box[1] < 0 or box[2] > w or box[3] > h:
+    if _spec(label).name not in BUTTONS or cut_by_image(box, aligner.field.shape):
         return label, pose
     other = UNKNOWN_BUTTON if _spec(label).name == "safety_button" else "safety_button"
     own = _size_score(aligner, label, pose, box)
@@ -314,10 +307,10 @@ def _seating(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, calib
 
 def _holding(aligner, name: str, board: np.ndarray, labels, scores, poses, T_table_cam, calibration, skip):
     """The board `name` refitted with the buttons the rule seats in it (`EdgeAligner.board_holding`):
-    each detection at HOLDING_MIN_SCORE or more, the best-scoring one a slot."""
+    each detection at ACTING_SCORE or more, the best-scoring one a slot."""
     held: dict[int, tuple] = {}  # slot (mm along the board) -> (score, label, seated, on ray)
     for j, label in enumerate(labels):
-        if label in BOARDS or _spec(label) is None or j in skip or scores[j] < HOLDING_MIN_SCORE:
+        if label in BOARDS or _spec(label) is None or j in skip or scores[j] < ACTING_SCORE:
             continue
         _, _, slot, seated = _seating(label, poses[j], T_table_cam, calibration, {name: board})
         if seated is None:
@@ -336,13 +329,13 @@ def _one_of_each(labels: list, network: list, scores: list, poses: list, fitted:
     is that board: the one the network gave that name, where exactly one was (its edges overruled
     it, as a cut board's do: on its first two holes a board3 fits as a board2), else the one whose
     edges tell the two lengths apart least (a board the image's edge cuts beyond its last hole shows
-    either length equally); refitted with the other outline. Only the detections at HOLDING_MIN_SCORE
+    either length equally); refitted with the other outline. Only the detections at ACTING_SCORE
     or more take part, as boards or as names seen: the evaluation keeps every detection down to 0.05
     for its ranking, the plugin only those it recalls for an object it misses (with weak ones too,
     near AR ADD-S test / val 98.41 / 98.09 % against 98.46 / 98.20). In place."""
-    seen = {labels[i] for i in range(len(labels)) if scores[i] >= HOLDING_MIN_SCORE}
+    seen = {labels[i] for i in range(len(labels)) if scores[i] >= ACTING_SCORE}
     for name in BOARDS:
-        strong = [i for i in fitted if labels[i] == name and scores[i] >= HOLDING_MIN_SCORE]
+        strong = [i for i in fitted if labels[i] == name and scores[i] >= ACTING_SCORE]
         missing = [b for b in BOARDS if b != name and b in inventory and b not in seen]
         if len(strong) < 2 or not missing:
             continue

@@ -56,6 +56,11 @@ LENGTH_MARGIN_PX = 0.2
 # run 0.3-3.6 px, the truncation is 6): its length is not read from them (two near AR images of one
 # background renamed a detection 0.3 m off the table, fitting 5.1 px, and so hid the board it named)
 BOARD_SEEN_PX = 4.0
+OCCLUSION_DEPTH_M = 0.001  # a point this far behind an occluder's surface is hidden by it
+# px: a board is an occluder only where its edges hold it this well (95-97 % of the near AR splits'
+# rightly named boards fit within it; a board misplaced by its fit, at 3-5 px, hid a safety button
+# standing clear of the true board and lost it)
+OCCLUDER_FIT_PX = 2.0
 MIN_IN_FRAME = 0.25  # a pose with fewer of its edge points in the image is not judged (costs the truncation)
 
 
@@ -254,20 +259,25 @@ def _pose_cost(points, pose, T_cam_table, K, padded, hw) -> float:
     return float(_costs(points, pose[None, :3, :3], pose[:3, 3], np.zeros((1, 3)), T_cam_table, K, padded, hw)[0, 0])
 
 
-def _search(points, pose, T_cam_table, K, padded, hw, stages) -> tuple[np.ndarray, float, float]:
+def _search(points, pose, T_cam_table, K, padded, hw, stages, visible=None) -> tuple[np.ndarray, float, float]:
     """Best planar move of `pose` (table frame) for the points: (pose, mean distance before, after).
-    `padded`: the image's `padded_field`, `hw` the image's height and width."""
+    `padded`: the image's `padded_field`, `hw` the image's height and width. `visible`: (points,
+    pose) -> which of them the camera sees there (`EdgeAligner.visible`), asked again at each stage's
+    start, since a move of a few mm takes points out from behind an occluder's edge or into it."""
+
+    def seen(T: np.ndarray) -> np.ndarray:
+        return points if visible is None else points[visible(points, T)]
 
     def costs(local: np.ndarray, rotations: np.ndarray, centre: np.ndarray, offsets: np.ndarray) -> np.ndarray:
         return _costs(local, rotations, centre, offsets, T_cam_table, K, padded, hw)
 
     def cost_at(T: np.ndarray) -> float:
-        return _pose_cost(points, T, T_cam_table, K, padded, hw)
+        return _pose_cost(seen(T), T, T_cam_table, K, padded, hw)
 
     start = cost_at(pose)
     best = pose.copy()
     for stage, (reach, step, turn_reach, turn_step) in enumerate(stages):
-        sample = points[:: 3 if stage == 0 else 1]  # the coarse stage needs only every third point
+        sample = seen(best)[:: 3 if stage == 0 else 1]  # the coarse stage needs only every third point
         steps = np.arange(-reach, reach + 1e-12, step)
         x, y = np.meshgrid(steps, steps, indexing="ij")
         offsets = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
@@ -283,6 +293,26 @@ def _search(points, pose, T_cam_table, K, padded, hw, stages) -> tuple[np.ndarra
         moved[:3, :3], moved[:3, 3] = rotations[t], best[:3, 3] + offsets[m]
         best = moved
     return best, start, cost_at(best)
+
+
+def behind_boxes(points: np.ndarray, camera: np.ndarray, boxes) -> np.ndarray:
+    """Which table-frame `points` lie behind one of the `boxes` ((table-frame pose, full size), a
+    board's block) as the camera at `camera` sees them: the ray to the point enters the box at least
+    OCCLUSION_DEPTH_M before reaching it. The slab test per box, in its frame; the box is shrunk by
+    that depth so that points on its own faces (a seated button's collar on the board's top) stay seen."""
+    hidden = np.zeros(len(points), bool)
+    for pose, size in boxes:
+        R, o = pose[:3, :3], pose[:3, 3]
+        c = R.T @ (camera - o)
+        d = (points - o) @ R - c  # ray direction to each point, box frame; the point is at s = 1
+        half = np.asarray(size, float) / 2 - OCCLUSION_DEPTH_M
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1, t2 = (-half - c) / d, (half - c) / d
+        enter = np.nanmax(np.minimum(t1, t2), axis=1)
+        leave = np.nanmin(np.maximum(t1, t2), axis=1)
+        length = np.linalg.norm(d, axis=1)
+        hidden |= (leave >= np.maximum(enter, 0.0)) & (enter * length < length - OCCLUSION_DEPTH_M)
+    return hidden
 
 
 def _body(label: str) -> str:
@@ -307,6 +337,10 @@ class EdgeAligner:
         self.K, self.T_cam_table = K, T_cam_table
         self.camera = np.linalg.inv(T_cam_table)[:3, 3]
         self.log: list[dict] = []
+        # the boards' blocks, once fitted (the support prior sets them before it places the buttons): a
+        # button's edge points behind one are not in the image, and costing them pulled buttons lying
+        # behind a board onto the board's own edges (near AR validation split, a look-alike 19 mm off)
+        self.occluders: list[tuple[np.ndarray, tuple]] = []
 
     def board(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A board lying flat, turned and slid onto its edges."""
@@ -413,9 +447,10 @@ class EdgeAligner:
 
     def in_frame_cost(self, points: np.ndarray, pose: np.ndarray) -> float:
         """Mean edge distance (px) of model `points` at `pose` (table frame) over those that fall
-        inside the image, as the search scores it (the truncation value when fewer than MIN_IN_FRAME
-        of them do)."""
-        return _pose_cost(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape)
+        inside the image and past the occluders, as the search scores it (the truncation value when
+        fewer than MIN_IN_FRAME of them do)."""
+        seen = points[self.visible(points, pose)] if self.occluders else points
+        return _pose_cost(seen, pose, self.T_cam_table, self.K, self.padded, self.field.shape)
 
     def button(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A button standing on the table, slid onto its face rim."""
@@ -443,8 +478,24 @@ class EdgeAligner:
         return search(self._lying_start(model, pose) if whole_turn else pose, LYING_STAGES[1:])
 
     def _search(self, points: np.ndarray, pose: np.ndarray, stages) -> tuple[np.ndarray, float, float]:
-        """`_search` in this image."""
-        return _search(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape, stages)
+        """`_search` in this image, past the occluders."""
+        visible = self.visible if self.occluders else None
+        return _search(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape, stages, visible)
+
+    def occlude(self, boards: dict) -> None:
+        """Take the fitted `boards` (name -> table-frame pose) that fit their edges within
+        OCCLUDER_FIT_PX as the occluders of every later search."""
+        self.occluders = [
+            (pose, BOARDS[name].size)
+            for name, pose in boards.items()
+            if self.in_frame_cost(_board_points(name, pose, self.camera), pose) <= OCCLUDER_FIT_PX
+        ]
+
+    def visible(self, points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        """Which model `points` of a part at `pose` (table frame) no occluder hides from the camera."""
+        if not self.occluders:
+            return np.ones(len(points), bool)
+        return ~behind_boxes(points @ pose[:3, :3].T + pose[:3, 3], self.camera, self.occluders)
 
     def _lying_start(self, model: str, pose: np.ndarray) -> np.ndarray:
         """The coarse stage of a lying button's search in one compiled call: twelve starting turns 30
@@ -452,7 +503,12 @@ class EdgeAligner:
         by the stage's steps, against every planar move."""
         reach, step, turn_reach, turn_step = LYING_STAGES[0]
         starts = _turns(pose[:3, :3], np.radians(np.arange(0, 360, 30)))
-        outlines = [body_outline(model, _with_rotation(pose, R), self.camera)[::3] for R in starts]
+        outlines = []
+        for R in starts:
+            start = _with_rotation(pose, R)
+            outline = body_outline(model, start, self.camera)[::3]
+            seen = self.visible(outline, start)
+            outlines.append(outline[seen] if seen.any() else outline)
         n = max(len(o) for o in outlines)
         steps = np.arange(-turn_reach, turn_reach + 1e-12, turn_step)
         rotations = np.concatenate([_turns(R, steps) for R in starts])

@@ -193,7 +193,8 @@ def prior_poses(
     edges (`EdgeAligner.board_length`), then moved with the buttons the rule seats in it as one body
     (`EdgeAligner.board_holding`: a cut board's edges hold it poorly along its length, its buttons'
     heads do not), before the buttons are seated on it, and each button left on the table is
-    edge-aligned too; with the network's `boxes`, a button whose other size class fits the image
+    edge-aligned too, past the boards that hide part of it (`EdgeAligner.occlude`); with the
+    network's `boxes`, a button whose other size class fits the image
     better takes that name (`_by_size`). With the `inventory` (the objects the cell holds, one of each) two
     boards read as one while the other is not seen are told apart (`_one_of_each`). Returns (labels,
     poses): the labels with each board's as its edges read it."""
@@ -217,6 +218,8 @@ def prior_poses(
             out[i] = boards[name] = _holding(
                 aligner, name, boards[name], labels, scores, poses, T_table_cam, calibration, skip
             )
+    if aligner is not None:  # the buttons are fitted past the boards that stand between them and the camera
+        aligner.occlude(boards)
     for i, label in enumerate(labels):
         if label in BOARDS or _spec(label) is None or i in skip:
             continue
@@ -382,10 +385,11 @@ def verify_rest(
     """The image's say on how a button rests, where the network's tilt has little: every hypothesis
     (seated in the slot its ray passes, each catalogue resting pose on the table outside the boards) is
     moved onto the body's edges and scored by `rest_choice` (with the network's 2D `box`, when given).
-    Returns the winner's fitted pose, or None when the rule's choice stands (and is not an upright
-    look-alike): the caller then aligns it as before. The network rates tilt this poorly: the shipped
-    one's calibration reads upright buttons at 29 +- 37 degrees and lying ones at 31 +- 36, so without
-    the image a lying button is stood up."""
+    Returns the winner's fitted pose, or None when the rule's choice stands and is seated, or upright
+    and no look-alike: the caller then aligns it as before. A lying choice always returns its fit: the
+    caller aligns no lying part, and one the network already read as lying kept its position 5 mm off.
+    The network rates tilt this poorly: the shipped one's calibration reads upright buttons at 29 +- 37
+    degrees and lying ones at 31 +- 36, so without the image a lying button is stood up."""
     candidates = {}
     if seat is not None:
         candidates["seated"] = seat
@@ -415,7 +419,8 @@ def verify_rest(
             "pose": fits[chosen][0].tolist(),
         }
     )
-    if chosen == rule and not by_face and not (chosen == "upright" and _spec(label).name in LOOK_ALIKES):
+    lying = chosen not in ("upright", "seated")  # the caller aligns only a standing part, never a lying one
+    if chosen == rule and not by_face and not lying and not (chosen == "upright" and _spec(label).name in LOOK_ALIKES):
         return None
     # an upright look-alike ends on its whole body's fit, not on the head-outline alignment alone, which
     # from some starting points slides 6-10 mm onto the black arrow head's lower outline (the body fit of

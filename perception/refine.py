@@ -482,13 +482,15 @@ class EdgeAligner:
         visible = self.visible if self.occluders else None
         return _search(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape, stages, visible)
 
+    def board_cost(self, label: str, pose: np.ndarray) -> float:
+        """Mean edge distance (px) of board `label`'s outline at `pose` (table frame), as it is searched."""
+        return self.in_frame_cost(_board_points(label, pose, self.camera), pose)
+
     def occlude(self, boards: dict) -> None:
         """Take the fitted `boards` (name -> table-frame pose) that fit their edges within
         OCCLUDER_FIT_PX as the occluders of every later search."""
         self.occluders = [
-            (pose, BOARDS[name].size)
-            for name, pose in boards.items()
-            if self.in_frame_cost(_board_points(name, pose, self.camera), pose) <= OCCLUDER_FIT_PX
+            (pose, BOARDS[name].size) for name, pose in boards.items() if self.board_cost(name, pose) <= OCCLUDER_FIT_PX
         ]
 
     def visible(self, points: np.ndarray, pose: np.ndarray) -> np.ndarray:

@@ -60,6 +60,8 @@ REST_BOX_WEIGHT_PX = 2.0  # px of edge distance one unit of box IoU is worth (th
 # px by which a button placed as the other size class must fit better to be renamed (`_by_size`)
 SIZE_MARGIN_PX = 1.0
 SIZE_TRY_PX = 1.0  # the other size is placed in full only where, unsearched, it comes this close
+# px by which a lower-scored board of one name must fit its edges better to stand for it (`_best_fitting`)
+BOARD_PICK_MARGIN_PX = 1.0
 MARKER_ID, MARKER_SIZE = 0, 0.06
 
 
@@ -208,6 +210,8 @@ def prior_poses(
                 labels[i], out[i], fitted[i] = aligner.board_length(labels[i], out[i])
     if inventory is not None:
         _one_of_each(labels, network, scores, out, fitted, inventory, aligner)
+    if aligner is not None:
+        _best_fitting(labels, scores, out, fitted, aligner)
     first: dict[str, int] = {}  # board name -> its best-scoring detection
     for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
         if labels[i] in BOARDS:
@@ -355,6 +359,25 @@ def _one_of_each(labels: list, network: list, scores: list, poses: list, fitted:
         other, pose, _ = fitted[i]
         if other in missing:
             labels[i], poses[i] = other, pose
+
+
+def _best_fitting(labels: list, scores: list, poses: list, fitted: dict, aligner) -> None:
+    """Where boards apart carry one name, the best-scoring of them (which the support prior seats the
+    buttons on and the naming takes as that board) holds the pose that fits its edges best, where one
+    fits better by BOARD_PICK_MARGIN_PX: there is one board of a name in the cell, and a detection
+    straddling two boards that touch (near AR test split: 0.78, fitting 3.8 px, 39 mm from either)
+    outscored the true one (0.44, 1.1 px), so the buttons in it were not seated. The poses trade
+    places; labels and scores stay. Only detections at ACTING_SCORE or more take part. In place."""
+    for name in BOARDS:
+        strong = [i for i in fitted if labels[i] == name and scores[i] >= ACTING_SCORE]
+        if len(strong) < 2:
+            continue
+        top = max(strong, key=lambda i: scores[i])
+        cost = {i: aligner.board_cost(name, poses[i]) for i in strong}
+        best = min(strong, key=cost.get)
+        if cost[best] < cost[top] - BOARD_PICK_MARGIN_PX:
+            poses[top], poses[best] = poses[best], poses[top]
+            aligner.log.append({"label": name, "best_fitting_px": [round(cost[top], 3), round(cost[best], 3)]})
 
 
 def _apart(pose: np.ndarray, other: np.ndarray, distance: float = 0.05) -> bool:

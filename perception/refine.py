@@ -459,6 +459,11 @@ class EdgeAligner:
             return pose
         return self._note(label, pose, *self._search(_button_points(model, pose, self.camera), pose, BUTTON_STAGES))
 
+    def head_fit(self, label: str, pose: np.ndarray) -> tuple[np.ndarray, float]:
+        """A standing button's head outline moved onto its edges from `pose`: (pose, mean edge px)."""
+        found, _, after = self._search(_button_points(_body(label), pose, self.camera), pose, BUTTON_STAGES)
+        return found, after
+
     def fit(self, label: str, name: str, pose: np.ndarray, whole_turn: bool = True) -> tuple[np.ndarray, float]:
         """One resting hypothesis of a button (table frame) moved onto its body's edges: (pose, mean
         edge distance in px). `name` "seated" is held near its slot; a lying pose searches the whole

@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 
-def table_view(placements) -> tuple:
+def table_view(placements, camera=None) -> tuple:
     """The cell camera's image of a scene with these placements: (rgb, K, camera-to-table transform,
-    each placed object's true pose in the table frame), what edge-alignment tests hold a guess against."""
+    each placed object's true pose in the table frame), what edge-alignment tests hold a guess against.
+    `camera`: an `app.scene.CameraSpec` in its place (a near view, say)."""
     import numpy as np
 
     from app.cell import Cell
-    from app.scene import SceneSpec
+    from app.scene import CameraSpec, SceneSpec
 
     placements = tuple(placements)
-    with Cell(SceneSpec(seed=0, placements=placements)) as cell:
+    with Cell(SceneSpec(seed=0, placements=placements, camera=camera or CameraSpec())) as cell:
         T_cam_table = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
         to_table = np.linalg.inv(cell.marker_pose())
         truth = {p.name: to_table @ cell.pose(p.name) for p in placements}

@@ -1,0 +1,51 @@
+"""A button standing in a board the network missed is placed at the slot's height, not 6 mm lower on
+the table, when its head fits the image better there (in a near view); one on the table stays there."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.scene import CameraSpec, Placement
+from domains import pose as P
+from perception.posenet.plugin import prior_poses
+from perception.refine import EdgeAligner
+from tests.views import error_mm, table_view
+
+INVENTORY = ("board2", "board3", "red_button", "arrow_button", "safety_button")
+PLACED = (
+    Placement("board2", (0.46, -0.12), -np.pi / 2 + 0.1, "flat"),
+    Placement("red_button", slot="board2_slot1"),
+    Placement("arrow_button", (0.40, 0.08), 0.4, "upright"),
+)
+
+
+# a near view, as the near AR set's backgrounds (about 28 cm): from the cell's camera, 60 cm off, the
+# two heights' head outlines differ by a hundredth of a pixel less than the margin asks
+NEAR = CameraSpec(eye=(0.62, -0.03, 0.2), target=(0.43, -0.03, 0.0))
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return table_view(PLACED, NEAR)
+
+
+def _placed(scene, name: str, inventory) -> tuple[float, EdgeAligner]:
+    """Only the button detected (its board not), 1 mm off, the height the network reads wrong."""
+    image, K, T_cam_table, truth = scene
+    seen = P.make((0.001, -0.001, -0.004)) @ truth[name]
+    aligner = EdgeAligner(image, K, T_cam_table)
+    _, out = prior_poses([name], [0.9], [seen], np.linalg.inv(T_cam_table), aligner=aligner, inventory=inventory)
+    return error_mm(out[0], truth[name], name), aligner
+
+
+def test_a_button_in_a_board_the_network_missed_is_placed_at_the_slot_height(scene):
+    without, _ = _placed(scene, "red_button", inventory=None)  # no inventory: no board may be unseen
+    assert without > 4.0  # the fault this mends: on the table, 6 mm low
+    error, aligner = _placed(scene, "red_button", INVENTORY)
+    assert error < 1.5, aligner.log
+
+
+def test_a_button_on_the_table_stays_on_it(scene):
+    error, aligner = _placed(scene, "arrow_button", INVENTORY)
+    assert error < 1.5, aligner.log

@@ -12,6 +12,7 @@ image, the intrinsics and the markers' table frame are used.
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 import cv2
@@ -57,6 +58,7 @@ LENGTH_MARGIN_PX = 0.2
 # background renamed a detection 0.3 m off the table, fitting 5.1 px, and so hid the board it named)
 BOARD_SEEN_PX = 4.0
 OCCLUSION_DEPTH_M = 0.001  # a point this far behind an occluder's surface is hidden by it
+PART_RADIUS_M = 0.04  # every button's model points lie within this of its frame's origin (the occlusion's bound)
 # px: a board is an occluder only where its edges hold it this well (95-97 % of the near AR splits'
 # rightly named boards fit within it; a board misplaced by its fit, at 3-5 px, hid a safety button
 # standing clear of the true board and lost it)
@@ -315,6 +317,21 @@ def behind_boxes(points: np.ndarray, camera: np.ndarray, boxes) -> np.ndarray:
     return hidden
 
 
+def _may_hide(camera: np.ndarray, centre: np.ndarray, radius: float, pose: np.ndarray, size) -> bool:
+    """Whether a box (pose, full size) can hide any of a part within `radius` of `centre`, by bounding
+    spheres: it must not lie wholly beyond the part, and its cone from the camera must meet the part's.
+    Plain floats: the search asks this a hundred times a frame, nearly always of a box far off."""
+    px, py, pz = (float(v) for v in centre - camera)
+    bx, by, bz = (float(v) for v in pose[:3, 3] - camera)
+    part_d, box_d = math.sqrt(px * px + py * py + pz * pz), math.sqrt(bx * bx + by * by + bz * bz)
+    box_r = math.sqrt(sum(float(v) ** 2 for v in size)) / 2
+    if part_d + radius < box_d - box_r:
+        return False
+    cos = (px * bx + py * by + pz * bz) / (part_d * box_d)
+    reach = math.asin(min(1.0, box_r / box_d)) + math.asin(min(1.0, radius / part_d))
+    return math.acos(max(-1.0, min(1.0, cos))) <= reach
+
+
 def _body(label: str) -> str:
     """The catalogue body a label is drawn with: an unknown look-alike has the body they share."""
     return LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label
@@ -494,15 +511,17 @@ class EdgeAligner:
     def occlude(self, boards: dict) -> None:
         """Take the fitted `boards` (name -> table-frame pose) that fit their edges within
         OCCLUDER_FIT_PX as the occluders of every later search."""
+        self.occluders = []  # a board's own fit is judged unoccluded
         self.occluders = [
             (pose, BOARDS[name].size) for name, pose in boards.items() if self.board_cost(name, pose) <= OCCLUDER_FIT_PX
         ]
 
     def visible(self, points: np.ndarray, pose: np.ndarray) -> np.ndarray:
         """Which model `points` of a part at `pose` (table frame) no occluder hides from the camera."""
-        if not self.occluders:
+        boxes = [b for b in self.occluders if _may_hide(self.camera, pose[:3, 3], PART_RADIUS_M, *b)]
+        if not boxes or not len(points):
             return np.ones(len(points), bool)
-        return ~behind_boxes(points @ pose[:3, :3].T + pose[:3, 3], self.camera, self.occluders)
+        return ~behind_boxes(points @ pose[:3, :3].T + pose[:3, 3], self.camera, boxes)
 
     def _lying_start(self, model: str, pose: np.ndarray) -> np.ndarray:
         """The coarse stage of a lying button's search in one compiled call: twelve starting turns 30

@@ -24,6 +24,7 @@ from domains.meshes import TEXTURE_PX, button_texture
 TURNS = 72  # samples around the face: 5 degrees apart, the turn's resolution
 RADII = (0.2, 0.4, 0.6, 0.8)  # of the face's radius: inside the rim, which blends into the body
 MIN_FACE_PX = 12.0  # a face narrower than this in the image shows no readable design
+MIN_IN_FRAME = 0.5  # of the face's samples inside the image, or it is not read (the dataset's "hidden" share)
 # a design explains at least this share more of a face's variation than a flat colour does, or nothing
 # is printed where the face is taken to be (a lying button's stem end, a body seen from its side): on
 # the validation split of data/cell4k every look-alike face in view read 1.4 or more, and every pose
@@ -70,8 +71,12 @@ def design_samples(name: str) -> np.ndarray:
 
 
 def face_samples(image_rgb: np.ndarray, K: np.ndarray, T_cam_obj: np.ndarray, name: str) -> np.ndarray | None:
-    """The image on the face's polar grid (RGB 0-1), or None when the face is too small in the image
-    or leaves it."""
+    """The image on the face's polar grid (RGB 0-1, NaN where a grid point falls outside the image),
+    or None when the face is too small in the image or less than MIN_IN_FRAME of it lies inside.
+    A face the image's edge cuts is read from the part inside: taken as unreadable, the one hypothesis
+    that put a look-alike's face where the image cuts it lost to any that put its face on the design
+    seen elsewhere on the part (near AR test split: a red button standing at the image's edge laid
+    down, a look-alike lying with its head beyond the edge stood up)."""
     spec = BUTTONS[name]
     pts = _grid(spec.head.radius, spec.height / 2).reshape(-1, 3)
     cam = pts @ T_cam_obj[:3, :3].T + T_cam_obj[:3, 3]
@@ -79,13 +84,15 @@ def face_samples(image_rgb: np.ndarray, K: np.ndarray, T_cam_obj: np.ndarray, na
         return None
     px = cam[:, :2] / cam[:, 2:] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
     h, w = image_rgb.shape[:2]
-    if np.any(px < 0) or np.any(px[:, 0] > w - 1) or np.any(px[:, 1] > h - 1):
+    inside = (px[:, 0] >= 0) & (px[:, 1] >= 0) & (px[:, 0] <= w - 1) & (px[:, 1] <= h - 1)
+    if inside.mean() < MIN_IN_FRAME:
         return None
     if np.ptp(px[:, 0]) / max(RADII) < MIN_FACE_PX and np.ptp(px[:, 1]) / max(RADII) < MIN_FACE_PX:
         return None
     grid = px.reshape(len(RADII), TURNS, 2).astype(np.float32)
-    sampled = cv2.remap(image_rgb, grid[..., 0], grid[..., 1], cv2.INTER_LINEAR)
-    return sampled.astype(np.float32) / 255.0
+    sampled = cv2.remap(image_rgb, grid[..., 0], grid[..., 1], cv2.INTER_LINEAR).astype(np.float32) / 255.0
+    sampled[~inside.reshape(len(RADII), TURNS)] = np.nan
+    return sampled
 
 
 @cache
@@ -98,17 +105,21 @@ def _turned(name: str) -> np.ndarray:
 
 
 def _misfit(observed: np.ndarray, name: str) -> np.ndarray:
-    """RMS residual of observed ~ a * design + b at every turn of the design, (TURNS,), in closed form:
-    a turn permutes the design's samples, so its mean and variance are the same at every turn and only
-    the covariance with the observation changes."""
+    """RMS residual of observed ~ a * design + b at every turn of the design, (TURNS,), in closed form,
+    over the samples inside the image (NaN: outside). A turn permutes the design's samples, so over
+    the whole face its mean and variance are the same at every turn; over part of it they are not,
+    and are taken per turn."""
     o = observed.ravel().astype(np.float64)
     D = _turned(name)
-    md, vd = float(D[0].mean()), float(D[0].var())
+    seen = ~np.isnan(o)
+    if not seen.all():
+        o, D = o[seen], D[:, seen]
+    md, vd = D.mean(axis=1), D.var(axis=1)
     mo, vo = float(o.mean()), float(o.var())
-    if vd < 1e-12:
-        return np.full(TURNS, np.sqrt(vo))
+    flat = vd < 1e-12
+    vd = np.where(flat, 1.0, vd)
     cov = np.clip(D @ o / o.size - md * mo, 0.0, None)  # a > 0: a design's negative is not the design
-    return np.sqrt(np.clip(vo - cov**2 / vd, 0.0, None))
+    return np.where(flat, np.sqrt(vo), np.sqrt(np.clip(vo - cov**2 / vd, 0.0, None)))
 
 
 def read_face(image_rgb: np.ndarray, K: np.ndarray, T_cam_obj: np.ndarray, candidates: tuple[str, ...]):
@@ -122,7 +133,7 @@ def read_face(image_rgb: np.ndarray, K: np.ndarray, T_cam_obj: np.ndarray, candi
     residuals = {name: float(fits[name][best[name]]) for name in candidates}
     order = sorted(residuals, key=residuals.get)
     contrast = residuals[order[1]] / max(residuals[order[0]], 1e-6) if len(order) > 1 else float("inf")
-    evidence = float(observed.std()) / max(residuals[order[0]], 1e-6)  # observed.std(): the flat fit's misfit
+    evidence = float(np.nanstd(observed)) / max(residuals[order[0]], 1e-6)  # the flat fit's misfit
     # the design read k samples further round matches: the button is turned by -k steps from its pose
     turn = -best[order[0]] * 2 * np.pi / TURNS
     return FaceReading(order[0], float(turn), residuals, float(contrast), evidence)

@@ -56,3 +56,27 @@ def test_the_plugin_acts_on_the_face_not_on_a_wrong_class_head(faces):
     assert before > 0.01 and after < 0.002, (before, after)
     # without the image the network's labels stand (nothing to read the face from)
     assert read_faces(swapped, guesses, T_cam_table)[0] == swapped
+
+
+def _face_column(K, T_cam_obj) -> float:
+    """The image column of a face's centre."""
+    from domains.buttons.catalogue import BUTTONS
+
+    c = T_cam_obj[:3, :3] @ BUTTONS["red_button"].face_centre + T_cam_obj[:3, 3]
+    return float(K[0, 0] * c[0] / c[2] + K[0, 2])
+
+
+@pytest.mark.parametrize("kept", [0.7, 0.3])
+def test_a_face_the_image_edge_cuts_is_read_from_the_part_inside(faces, kept):
+    """The image cut through each face, `kept` of its width left: 70 % names the design (it was left
+    unread), 30 % is too little to read."""
+    image, K, T_cam_table, truth = faces
+    for name in LOOK_ALIKES:
+        T = T_cam_table @ truth[name]
+        radius_px = K[0, 0] * 0.014 / T[2, 3]  # the head's radius, about, at its depth
+        cut = int(round(_face_column(K, T) + radius_px * (2 * kept - 1)))
+        reading = read_face(np.ascontiguousarray(image[:, :cut]), K, T, LOOK_ALIKES)
+        if kept > 0.5:
+            assert reading is not None and reading.design == name and reading.confident(), reading
+        else:
+            assert reading is None

@@ -495,16 +495,23 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     - where some hypothesis shows a design, the edges' choice stands if it is one of them, else the
       best-fitting of them is taken;
     - where none does, a hypothesis turning its face to the camera without a design gives way to the
-      best one whose face is turned away, if that fits the edges within FACE_AWAY_MARGIN_PX.
+      best one whose face is turned away, if that fits the edges within FACE_AWAY_MARGIN_PX;
+    - the edges' choice stands where its face is turned to the camera but too little of it lies in
+      the image to read.
     `fits`: hypothesis name -> (table-frame pose, edge px) from `verify_rest`. Returns the chosen name
     and its (pose, edge px)."""
+
+    cut = []  # poses whose face is turned to the camera but the image's edge leaves unread
 
     def face_at(T_table_obj: np.ndarray) -> FaceReading | None:
         """The face where the pose puts it; None where the face is turned away or leaves the image."""
         T = aligner.T_cam_table @ T_table_obj
         if not face_visible(T, BUTTONS[LOOK_ALIKES[0]].face_centre):
             return None
-        return read_face(aligner.image, aligner.K, T, LOOK_ALIKES)
+        reading = read_face(aligner.image, aligner.K, T, LOOK_ALIKES)
+        if reading is None:
+            cut.append(T_table_obj)
+        return reading
 
     def evidence(reading: FaceReading | None) -> float:
         return -1.0 if reading is None else reading.evidence
@@ -525,7 +532,12 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     # the edges' choice: the first hypothesis of that name (a lying one's own end)
     mine = next(h for h in hypotheses if h[0] == chosen)
     showing = [h for h in hypotheses if h[3] is not None and h[3].shows_a_design()]
-    if showing:
+    if any(T is mine[1] for T in cut):
+        # its face is turned to the camera where the image cuts it: a design another hypothesis reads
+        # may be this very face (near AR test split: a red button standing at the image's bottom edge,
+        # its face half beyond it, was laid down where the lying face fell on its red top)
+        pick = mine
+    elif showing:
         pick = mine if any(h is mine for h in showing) else min(showing, key=lambda h: h[2])
     elif mine[3] is not None:  # its face turned to the camera, no design on it
         away = [h for h in hypotheses if h[3] is None]

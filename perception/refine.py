@@ -517,7 +517,8 @@ class EdgeAligner:
         ]
 
     def visible(self, points: np.ndarray, pose: np.ndarray) -> np.ndarray:
-        """Which model `points` of a part at `pose` (table frame) no occluder hides from the camera."""
+        """Which model `points` of a button at `pose` (table frame) no occluder hides from the camera
+        (PART_RADIUS_M bounds a button; the boards are final, and never asked about, once occluders)."""
         boxes = [b for b in self.occluders if _may_hide(self.camera, pose[:3, 3], PART_RADIUS_M, *b)]
         if not boxes or not len(points):
             return np.ones(len(points), bool)

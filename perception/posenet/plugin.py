@@ -64,6 +64,10 @@ SIZE_TRY_PX = 1.0  # the other size is placed in full only where, unsearched, it
 BOARD_PICK_MARGIN_PX = 1.0
 SEATED_HEIGHT_MARGIN_PX = 0.1  # px by which a button's head must fit better at a slot's height (`_in_unseen_board`)
 MARKER_ID, MARKER_SIZE = 0, 0.06
+STANDING = ("upright", "seated", "on_board")  # the resting hypotheses of a button standing on its foot
+# px: a button standing on a board's top beside a hole must fit its edges this well to be taken so (on
+# the near AR validation split two safety buttons by boards fitted at 4-5 px were stood on them)
+ON_BOARD_FIT_PX = 2.0
 
 
 @dataclass(frozen=True)
@@ -201,7 +205,30 @@ def prior_poses(
     better takes that name (`_by_size`). With the `inventory` (the objects the cell holds, one of each) two
     boards read as one while the other is not seen are told apart (`_one_of_each`). Returns (labels,
     poses): the labels with each board's as its edges read it."""
-    out, labels, network = list(poses), list(labels), list(labels)
+    out, labels = list(poses), list(labels)
+    boards, seen = _place_boards(labels, scores, poses, out, T_table_cam, calibration, skip, aligner, inventory)
+    # a board the cell holds that the image did not show (beyond its edge, or missed by the network)
+    unseen = inventory is not None and any(b in inventory and b not in seen for b in BOARDS)
+    for i, label in enumerate(labels):
+        if label in BOARDS or _spec(label) is None or i in skip:
+            continue
+        box = None if boxes is None else boxes[i]
+
+        def place(name: str, i: int = i, box=box) -> np.ndarray | None:
+            return _place(name, poses[i], T_table_cam, calibration, boards, aligner, box, unseen)
+
+        out[i] = place(label)
+        if aligner is not None and box is not None and out[i] is not None:
+            labels[i], out[i] = _by_size(aligner, label, out[i], box, place)
+    return labels, out
+
+
+def _place_boards(labels, scores, poses, out, T_table_cam, calibration, skip, aligner, inventory):
+    """The boards' half of `prior_poses`, in place on `labels` and `out`: each board flat on the table,
+    aligned and its length read, the inventory and best-fit rules, then each name's board moved with
+    the buttons it holds. Returns (board name -> its pose, the board names seen at the acting score),
+    and makes the boards the aligner's occluders for the buttons placed next."""
+    network = list(labels)
     fitted: dict[int, tuple | None] = {}  # aligned boards: index -> the other length's fit
     for i in sorted(range(len(labels)), key=lambda i: -scores[i]):
         if labels[i] in BOARDS:
@@ -223,24 +250,9 @@ def prior_poses(
             out[i] = boards[name] = _holding(
                 aligner, name, boards[name], labels, scores, poses, T_table_cam, calibration, skip
             )
-    if aligner is not None:  # the buttons are fitted past the boards that stand between them and the camera
-        aligner.occlude(boards)
-    # a board the cell holds that the image did not show (beyond its edge, or missed by the network):
-    # only a detection at the acting score counts as seeing it, as for the inventory rule
-    seen = {name for name, i in first.items() if scores[i] >= ACTING_SCORE}
-    unseen = inventory is not None and any(b in inventory and b not in seen for b in BOARDS)
-    for i, label in enumerate(labels):
-        if label in BOARDS or _spec(label) is None or i in skip:
-            continue
-        box = None if boxes is None else boxes[i]
-
-        def place(name: str, i: int = i, box=box) -> np.ndarray | None:
-            return _place(name, poses[i], T_table_cam, calibration, boards, aligner, box, unseen)
-
-        out[i] = place(label)
-        if aligner is not None and box is not None and out[i] is not None:
-            labels[i], out[i] = _by_size(aligner, label, out[i], box, place)
-    return labels, out
+        aligner.occlude(boards)  # the buttons are fitted past the boards between them and the camera
+    # only a detection at the acting score counts as seeing a board, as for the inventory rule
+    return boards, {name for name, i in first.items() if scores[i] >= ACTING_SCORE}
 
 
 def _place(
@@ -320,6 +332,11 @@ def _by_size(aligner, label: str, pose: np.ndarray, box, place) -> tuple[str, np
         {"label": label, "size_px": {label: round(own, 3), other: round(alt, 3), "tried": round(tried, 3)}}
     )
     return (other, alternative) if alt < own - SIZE_MARGIN_PX else (label, pose)
+
+
+def _upright(label: str):
+    """A button's upright catalogue resting pose."""
+    return next(r for r in _spec(label).resting_poses if r.name == "upright")
 
 
 def _rest_height(label: str, pose: np.ndarray) -> float:
@@ -446,6 +463,15 @@ def verify_rest(
     candidates = {}
     if seat is not None:
         candidates["seated"] = seat
+        # standing on the board's top beside the hole (an insertion that missed it): the slot rule
+        # alone seats every upright button its ray puts near a slot, and so reported a missed insertion
+        # as done (the loop, `three` seed 15: an arrow standing on board3 12 mm from its hole)
+        top = seat[2, 3] - _spec(label).seated_offset[2]
+        on_top = support_prior(label, T_table_obj, T_table_cam, rest=_upright(label))
+        if on_top is not None:
+            centre_cam = np.linalg.solve(T_table_cam, T_table_obj)[:3, 3]
+            on_top[:3, 3] = _ray_to_plane(T_table_cam, centre_cam, top + _spec(label).height / 2)
+            candidates["on_board"] = on_top
     for r in _spec(label).resting_poses:
         pose = support_prior(label, T_table_obj, T_table_cam, rest=r)
         if pose is not None and (r.name == rule or not inside_a_board(pose, boards)):
@@ -453,6 +479,8 @@ def verify_rest(
     if rule not in candidates or len(candidates) < 2:
         return None
     fits = {name: aligner.fit(label, name, pose) for name, pose in candidates.items()}
+    if "on_board" in fits and fits["on_board"][1] > ON_BOARD_FIT_PX:
+        del fits["on_board"]  # where neither fits, the board itself is in doubt: the slot rule stands
     costs = {n: f[1] for n, f in fits.items()}
     ious = {n: _box_iou(aligner, label, f[0], box) for n, f in fits.items()} if box is not None else None
     chosen = rest_choice(costs, ious, rule)
@@ -472,7 +500,7 @@ def verify_rest(
             "pose": fits[chosen][0].tolist(),
         }
     )
-    lying = chosen not in ("upright", "seated")  # the caller aligns only a standing part, never a lying one
+    lying = chosen not in STANDING  # the caller aligns only a standing part, never a lying one
     if chosen == rule and not by_face and not lying and not (chosen == "upright" and _spec(label).name in LOOK_ALIKES):
         return None
     # an upright look-alike ends on its whole body's fit, not on the head-outline alignment alone, which
@@ -518,7 +546,7 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
 
     hypotheses = []  # (name, pose, edge px, face reading or None)
     for name, (pose, cost) in fits.items():
-        if name in ("upright", "seated"):
+        if name in STANDING:
             poses = [pose, aligner.button(label, pose)] if name == "upright" else [pose]
             read = [(face_at(q), q) for q in poses]
             reading, best = max(read, key=lambda r: evidence(r[0]))

@@ -68,6 +68,7 @@ STANDING = ("upright", "seated", "on_board")  # the resting hypotheses of a butt
 # px: a button standing on a board's top beside a hole must fit its edges this well to be taken so (on
 # the near AR validation split two safety buttons by boards fitted at 4-5 px were stood on them)
 ON_BOARD_FIT_PX = 2.0
+ON_BOARD_TRY_PX = 3.0  # and come this close unsearched, where the network's centre puts it
 
 
 @dataclass(frozen=True)
@@ -471,7 +472,13 @@ def verify_rest(
         if on_top is not None:
             centre_cam = np.linalg.solve(T_table_cam, T_table_obj)[:3, 3]
             on_top[:3, 3] = _ray_to_plane(T_table_cam, centre_cam, top + _spec(label).height / 2)
-            candidates["on_board"] = on_top
+            # searched only where, unsearched, it is already near a fit (a seated button's is not: 14 mm
+            # higher, its outline lies off every edge): a search for each seated button cost frame time
+            if (
+                aligner.in_frame_cost(body_outline(_spec(label).name, on_top, aligner.camera), on_top)
+                <= ON_BOARD_TRY_PX
+            ):
+                candidates["on_board"] = on_top
     for r in _spec(label).resting_poses:
         pose = support_prior(label, T_table_obj, T_table_cam, rest=r)
         if pose is not None and (r.name == rule or not inside_a_board(pose, boards)):

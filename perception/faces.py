@@ -112,9 +112,11 @@ def _misfit(observed: np.ndarray, name: str) -> np.ndarray:
     o = observed.ravel().astype(np.float64)
     D = _turned(name)
     seen = ~np.isnan(o)
-    if not seen.all():
+    if seen.all():  # the whole face, as most are: one mean and variance serve every turn
+        md, vd = np.full(TURNS, D[0].mean()), np.full(TURNS, D[0].var())
+    else:
         o, D = o[seen], D[:, seen]
-    md, vd = D.mean(axis=1), D.var(axis=1)
+        md, vd = D.mean(axis=1), D.var(axis=1)
     mo, vo = float(o.mean()), float(o.var())
     flat = vd < 1e-12
     vd = np.where(flat, 1.0, vd)

@@ -86,6 +86,12 @@ def default_checkpoint() -> Path | None:
     return SHIPPED if SHIPPED.exists() else None
 
 
+def _on_ray(T_table_cam: np.ndarray, T_table_obj: np.ndarray, height: float) -> np.ndarray:
+    """Where the camera ray through a detected part's centre (`T_table_obj`, table frame) meets the
+    table-frame plane z = height: the depth the support prior trusts over the network's."""
+    return _ray_to_plane(T_table_cam, np.linalg.solve(T_table_cam, T_table_obj)[:3, 3], height)
+
+
 def _ray_to_plane(T_table_cam: np.ndarray, centre_cam: np.ndarray, height: float) -> np.ndarray:
     """Where the camera ray through `centre_cam` meets the table-frame plane z = height (table frame)."""
     o = T_table_cam[:3, 3]
@@ -140,8 +146,7 @@ def support_prior(
         return None
     rest = rest or resting_pose_of(spec, T_table_obj[:3, :3], calibration)
     R = P.rot_z(_yaw_onto(T_table_obj[:3, :3], rest.pose[:3, :3])) @ rest.pose[:3, :3]
-    centre_cam = np.linalg.solve(T_table_cam, T_table_obj)[:3, 3]
-    return P.make(_ray_to_plane(T_table_cam, centre_cam, float(rest.pose[2, 3])), R)
+    return P.make(_on_ray(T_table_cam, T_table_obj, float(rest.pose[2, 3])), R)
 
 
 def _slot_under(label: str, T_table_obj: np.ndarray, T_table_cam: np.ndarray, boards: dict):
@@ -288,9 +293,8 @@ def _in_unseen_board(aligner, label: str, pose: np.ndarray, T_table_cam: np.ndar
     better at the seat, and of the 455 on the table one did by 0.22 px, none other by 0.01."""
     spec = _spec(label)
     seat_z = next(iter(BOARDS.values())).size[2] + spec.seated_offset[2]
-    centre_cam = np.linalg.solve(T_table_cam, pose)[:3, 3]
     start = pose.copy()
-    start[:3, 3] = _ray_to_plane(T_table_cam, centre_cam, seat_z)
+    start[:3, 3] = _on_ray(T_table_cam, pose, seat_z)
     # both heights searched alike (an upright look-alike's pose is its body's fit, not its head's)
     on_table, raised = aligner.head_fit(label, pose)[1], aligner.head_fit(label, start)
     aligner.log.append({"label": label, "unseen_board_px": [round(on_table, 3), round(raised[1], 3)]})
@@ -390,7 +394,7 @@ def _one_of_each(labels: list, network: list, scores: list, poses: list, fitted:
     near AR ADD-S test / val 98.41 / 98.09 % against 98.46 / 98.20). In place."""
     seen = {labels[i] for i in range(len(labels)) if scores[i] >= ACTING_SCORE}
     for name in BOARDS:
-        strong = [i for i in fitted if labels[i] == name and scores[i] >= ACTING_SCORE]
+        strong = _strong(name, labels, scores, fitted)
         missing = [b for b in BOARDS if b != name and b in inventory and b not in seen]
         if len(strong) < 2 or not missing:
             continue
@@ -409,6 +413,11 @@ def _one_of_each(labels: list, network: list, scores: list, poses: list, fitted:
             labels[i], poses[i] = other, pose
 
 
+def _strong(name: str, labels: list, scores: list, fitted: dict) -> list[int]:
+    """The aligned boards read as `name` at ACTING_SCORE or more: the ones the board rules weigh."""
+    return [i for i in fitted if labels[i] == name and scores[i] >= ACTING_SCORE]
+
+
 def _best_fitting(labels: list, scores: list, poses: list, fitted: dict, aligner) -> None:
     """Where boards apart carry one name, the best-scoring of them (which the support prior seats the
     buttons on and the naming takes as that board) holds the pose that fits its edges best, where one
@@ -417,7 +426,7 @@ def _best_fitting(labels: list, scores: list, poses: list, fitted: dict, aligner
     outscored the true one (0.44, 1.1 px), so the buttons in it were not seated. The poses trade
     places; labels and scores stay. Only detections at ACTING_SCORE or more take part. In place."""
     for name in BOARDS:
-        strong = [i for i in fitted if labels[i] == name and scores[i] >= ACTING_SCORE]
+        strong = _strong(name, labels, scores, fitted)
         if len(strong) < 2:
             continue
         top = max(strong, key=lambda i: scores[i])
@@ -470,8 +479,7 @@ def verify_rest(
         top = seat[2, 3] - _spec(label).seated_offset[2]
         on_top = support_prior(label, T_table_obj, T_table_cam, rest=_upright(label))
         if on_top is not None:
-            centre_cam = np.linalg.solve(T_table_cam, T_table_obj)[:3, 3]
-            on_top[:3, 3] = _ray_to_plane(T_table_cam, centre_cam, top + _spec(label).height / 2)
+            on_top[:3, 3] = _on_ray(T_table_cam, T_table_obj, top + _spec(label).height / 2)
             # searched only where, unsearched, it is already near a fit (a seated button's is not: 14 mm
             # higher, its outline lies off every edge): a search for each seated button cost frame time
             if (
@@ -536,17 +544,14 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     `fits`: hypothesis name -> (table-frame pose, edge px) from `verify_rest`. Returns the chosen name
     and its (pose, edge px)."""
 
-    cut = []  # poses whose face is turned to the camera but the image's edge leaves unread
+    def turned_to_camera(T_table_obj: np.ndarray) -> bool:
+        return face_visible(aligner.T_cam_table @ T_table_obj, BUTTONS[LOOK_ALIKES[0]].face_centre)
 
     def face_at(T_table_obj: np.ndarray) -> FaceReading | None:
         """The face where the pose puts it; None where the face is turned away or leaves the image."""
-        T = aligner.T_cam_table @ T_table_obj
-        if not face_visible(T, BUTTONS[LOOK_ALIKES[0]].face_centre):
+        if not turned_to_camera(T_table_obj):
             return None
-        reading = read_face(aligner.image, aligner.K, T, LOOK_ALIKES)
-        if reading is None:
-            cut.append(T_table_obj)
-        return reading
+        return read_face(aligner.image, aligner.K, aligner.T_cam_table @ T_table_obj, LOOK_ALIKES)
 
     def evidence(reading: FaceReading | None) -> float:
         return -1.0 if reading is None else reading.evidence
@@ -567,7 +572,7 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     # the edges' choice: the first hypothesis of that name (a lying one's own end)
     mine = next(h for h in hypotheses if h[0] == chosen)
     showing = [h for h in hypotheses if h[3] is not None and h[3].shows_a_design()]
-    if any(T is mine[1] for T in cut):
+    if mine[3] is None and turned_to_camera(mine[1]):
         # its face is turned to the camera where the image cuts it: a design another hypothesis reads
         # may be this very face (near AR test split: a red button standing at the image's bottom edge,
         # its face half beyond it, was laid down where the lying face fell on its red top)

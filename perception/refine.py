@@ -191,7 +191,7 @@ def _board_points(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray
     return np.vstack(pts)
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, cache=True, fastmath=True)
 def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cover - compiled
     """Mean field value of every pose candidate: cam (turns, points, 3) in the camera frame for the
     unshifted candidate of each turn, shift (moves, 3) in the camera frame; -> (turns, moves).
@@ -202,25 +202,36 @@ def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cov
     candidate with fewer than MIN_IN_FRAME of its points inside costs the truncation value.
 
     One fused loop over candidates and points, where the array form made some twenty temporaries of
-    turns x moves x points; a stage of a board search is about half a million projections."""
+    turns x moves x points; a stage of a board search is about half a million projections. The loop
+    over points has no branch (a point outside the image reads the border and counts nothing), in
+    single precision with one division, so that it compiles to vector gathers: the boards' searches
+    of one frame took 1.3x less time than the branching loop in double precision did."""
     turns, points = cam.shape[0], cam.shape[1]
     moves = shift.shape[0]
     out = np.empty((turns, moves), np.float64)
+    fx32, fy32 = np.float32(fx), np.float32(fy)
+    # + 1 for the border pixel, + 0.5 so that truncation rounds to the nearest pixel
+    ox, oy = np.float32(cx + 1.5), np.float32(cy + 1.5)
+    right, bottom = np.float32(w + 1), np.float32(h + 1)
+    row = w + 2
+    need = MIN_IN_FRAME * points
     for k in numba.prange(turns * moves):
         t, m = k // moves, k % moves
-        acc = 0.0
+        sx, sy, sz = shift[m, 0], shift[m, 1], shift[m, 2]
+        acc = np.float32(0.0)
         seen = 0
         for n in range(points):
-            z = cam[t, n, 2] + shift[m, 2]
-            if z <= 1e-3:
-                continue
-            u = np.rint(fx * (cam[t, n, 0] + shift[m, 0]) / z + cx)
-            v = np.rint(fy * (cam[t, n, 1] + shift[m, 1]) / z + cy)
-            if u < 0 or v < 0 or u >= w or v >= h:
-                continue
-            acc += padded[int(v + 1) * (w + 2) + int(u + 1)]
-            seen += 1
-        out[t, m] = acc / seen if seen >= MIN_IN_FRAME * points and seen > 0 else TRUNCATE_PX
+            z = cam[t, n, 2] + sz
+            inv = np.float32(1.0) / z
+            u = fx32 * (cam[t, n, 0] + sx) * inv + ox
+            v = fy32 * (cam[t, n, 1] + sy) * inv + oy
+            inside = (
+                (z > np.float32(1e-3)) & (u >= np.float32(1.0)) & (v >= np.float32(1.0)) & (u < right) & (v < bottom)
+            )
+            value = padded[np.int32(v) * row + np.int32(u) if inside else 0]
+            acc += value if inside else np.float32(0.0)
+            seen += 1 if inside else 0
+        out[t, m] = acc / seen if seen >= need and seen > 0 else TRUNCATE_PX
     return out
 
 
@@ -249,7 +260,8 @@ def _costs(local, rotations, centre, offsets, T_cam_table, K, padded, hw) -> np.
     """Mean edge distance of model points `local` for every candidate: each rotation (table frame)
     about `centre`, moved by each of the `offsets` (table frame); -> (rotations, offsets)."""
     A, b = T_cam_table[:3, :3], T_cam_table[:3, 3]
-    cam = (np.einsum("tij,nj->tni", A @ rotations, local) + (A @ centre + b)).astype(np.float32)
+    # a stacked matmul: the einsum spelling of it took 14x longer on a board's 37 turns of 524 points
+    cam = (local @ (A @ rotations).transpose(0, 2, 1) + (A @ centre + b)).astype(np.float32)
     shift = (offsets @ A.T).astype(np.float32)
     return _mean_distances(
         cam, shift, padded, hw[1], hw[0], float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
@@ -541,7 +553,7 @@ class EdgeAligner:
         rotations = np.concatenate([_turns(R, steps) for R in starts])
         local = np.repeat(np.stack([np.resize(o, (n, 3)) for o in outlines]), len(steps), axis=0)
         A, b = self.T_cam_table[:3, :3], self.T_cam_table[:3, 3]
-        cam = (np.einsum("tij,tnj->tni", A @ rotations, local) + (A @ pose[:3, 3] + b)).astype(np.float32)
+        cam = (local @ (A @ rotations).transpose(0, 2, 1) + (A @ pose[:3, 3] + b)).astype(np.float32)
         grid = np.arange(-reach, reach + 1e-12, step)
         x, y = np.meshgrid(grid, grid, indexing="ij")
         shift = (np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)]) @ A.T).astype(np.float32)

@@ -193,8 +193,10 @@ def _board_points(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray
 
 @numba.njit(parallel=True, cache=True, fastmath=True)
 def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cover - compiled
-    """Mean field value of every pose candidate: cam (turns, points, 3) in the camera frame for the
-    unshifted candidate of each turn, shift (moves, 3) in the camera frame; -> (turns, moves).
+    """Mean field value of every pose candidate: cam (turns, 3, points) in the camera frame for the
+    unshifted candidate of each turn (coordinates apart, so that the loop loads each at unit stride:
+    the interleaved (turns, points, 3) took 2.3x as long), shift (moves, 3) in the camera frame;
+    -> (turns, moves).
 
     The mean is over the points that fall inside the image: a point beyond the image's edge says
     nothing about the pose, and costing it the truncation value pulled every part the edge cuts
@@ -206,7 +208,7 @@ def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cov
     over points has no branch (a point outside the image reads the border and counts nothing), in
     single precision with one division, so that it compiles to vector gathers: the boards' searches
     of one frame took 1.3x less time than the branching loop in double precision did."""
-    turns, points = cam.shape[0], cam.shape[1]
+    turns, points = cam.shape[0], cam.shape[2]
     moves = shift.shape[0]
     out = np.empty((turns, moves), np.float64)
     fx32, fy32 = np.float32(fx), np.float32(fy)
@@ -218,13 +220,14 @@ def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cov
     for k in numba.prange(turns * moves):
         t, m = k // moves, k % moves
         sx, sy, sz = shift[m, 0], shift[m, 1], shift[m, 2]
+        xs, ys, zs = cam[t, 0], cam[t, 1], cam[t, 2]
         acc = np.float32(0.0)
         seen = 0
         for n in range(points):
-            z = cam[t, n, 2] + sz
+            z = zs[n] + sz
             inv = np.float32(1.0) / z
-            u = fx32 * (cam[t, n, 0] + sx) * inv + ox
-            v = fy32 * (cam[t, n, 1] + sy) * inv + oy
+            u = fx32 * (xs[n] + sx) * inv + ox
+            v = fy32 * (ys[n] + sy) * inv + oy
             inside = (
                 (z > np.float32(1e-3)) & (u >= np.float32(1.0)) & (v >= np.float32(1.0)) & (u < right) & (v < bottom)
             )
@@ -261,7 +264,7 @@ def _costs(local, rotations, centre, offsets, T_cam_table, K, padded, hw) -> np.
     about `centre`, moved by each of the `offsets` (table frame); -> (rotations, offsets)."""
     A, b = T_cam_table[:3, :3], T_cam_table[:3, 3]
     # a stacked matmul: the einsum spelling of it took 14x longer on a board's 37 turns of 524 points
-    cam = (local @ (A @ rotations).transpose(0, 2, 1) + (A @ centre + b)).astype(np.float32)
+    cam = ((A @ rotations) @ local.T + (A @ centre + b)[:, None]).astype(np.float32)
     shift = (offsets @ A.T).astype(np.float32)
     return _mean_distances(
         cam, shift, padded, hw[1], hw[0], float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
@@ -553,7 +556,7 @@ class EdgeAligner:
         rotations = np.concatenate([_turns(R, steps) for R in starts])
         local = np.repeat(np.stack([np.resize(o, (n, 3)) for o in outlines]), len(steps), axis=0)
         A, b = self.T_cam_table[:3, :3], self.T_cam_table[:3, 3]
-        cam = (local @ (A @ rotations).transpose(0, 2, 1) + (A @ pose[:3, 3] + b)).astype(np.float32)
+        cam = ((A @ rotations) @ local.transpose(0, 2, 1) + (A @ pose[:3, 3] + b)[:, None]).astype(np.float32)
         grid = np.arange(-reach, reach + 1e-12, step)
         x, y = np.meshgrid(grid, grid, indexing="ij")
         shift = (np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)]) @ A.T).astype(np.float32)

@@ -49,3 +49,19 @@ def test_a_button_in_a_board_the_network_missed_is_placed_at_the_slot_height(sce
 def test_a_button_on_the_table_stays_on_it(scene):
     error, aligner = _placed(scene, "arrow_button", INVENTORY)
     assert error < 1.5, aligner.log
+
+
+def test_the_slot_height_is_the_unseen_boards_own(scene, monkeypatch):
+    """Where the only board the inventory misses is taller (a catalogue whose boards differ), its slots
+    hold a button 10 mm higher than the board it stands in: that height fits no better than the table."""
+    from dataclasses import replace
+
+    from perception.posenet import plugin
+
+    board3 = plugin.BOARDS["board3"]
+    monkeypatch.setitem(plugin.BOARDS, "board3", replace(board3, size=(*board3.size[:2], board3.size[2] + 0.01)))
+    only_the_tall_one = ("board3", "red_button", "arrow_button", "safety_button")
+    error, aligner = _placed(scene, "red_button", only_the_tall_one)
+    assert error > 4.0, aligner.log
+    error, aligner = _placed(scene, "red_button", INVENTORY)  # board2's own height among them
+    assert error < 1.5, aligner.log

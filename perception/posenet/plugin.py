@@ -214,7 +214,7 @@ def prior_poses(
     out, labels = list(poses), list(labels)
     boards, seen = _place_boards(labels, scores, poses, out, T_table_cam, calibration, skip, aligner, inventory)
     # a board the cell holds that the image did not show (beyond its edge, or missed by the network)
-    unseen = inventory is not None and any(b in inventory and b not in seen for b in BOARDS)
+    unseen = tuple(b for b in BOARDS if b in inventory and b not in seen) if inventory is not None else ()
     for i, label in enumerate(labels):
         if label in BOARDS or _spec(label) is None or i in skip:
             continue
@@ -262,11 +262,11 @@ def _place_boards(labels, scores, poses, out, T_table_cam, calibration, skip, al
 
 
 def _place(
-    label: str, T_table_obj, T_table_cam, calibration, boards: dict, aligner, box, unseen: bool = False
+    label: str, T_table_obj, T_table_cam, calibration, boards: dict, aligner, box, unseen: tuple = ()
 ) -> np.ndarray | None:
     """One button's pose under the prior (table frame): seated, or resting on the table, and with an
-    `aligner` its resting hypothesis verified (`verify_rest`) and moved onto its edges. `unseen`: a
-    board of the inventory is not among `boards`, so an upright button may stand in it
+    `aligner` its resting hypothesis verified (`verify_rest`) and moved onto its edges. `unseen`: the
+    boards of the inventory not among `boards`, in one of which an upright button may stand
     (`_in_unseen_board`)."""
     rest, on_table, slot, seated = _seating(label, T_table_obj, T_table_cam, calibration, boards)
     pose = seated if seated is not None else on_table
@@ -279,26 +279,32 @@ def _place(
     if chosen is None:
         return pose
     if unseen and chosen[2, 2] >= 0.99 and abs(chosen[2, 3] - on_table[2, 3]) < 1e-6:
-        return _in_unseen_board(aligner, label, chosen, T_table_cam)
+        return _in_unseen_board(aligner, label, chosen, T_table_cam, unseen)
     return chosen
 
 
-def _in_unseen_board(aligner, label: str, pose: np.ndarray, T_table_cam: np.ndarray) -> np.ndarray:
+def _in_unseen_board(aligner, label: str, pose: np.ndarray, T_table_cam: np.ndarray, unseen: tuple) -> np.ndarray:
     """An upright button on the table, or standing in a board the image does not show (the board
     beyond the image's edge, or one the network missed): the head outline is fitted at the height a
     slot holds it too, along the camera ray through where it stands, and the seated height wins where
     it fits better by SEATED_HEIGHT_MARGIN_PX. The two heights differ by 6 mm, the head's outline by
     1-2 % in scale, and the seat's edges say no more than that; on the near AR test split 13 buttons
     standing in unseen boards were placed 6 mm low (up to 9 mm off), 10 of them fitting 0.11-1.1 px
-    better at the seat, and of the 455 on the table one did by 0.22 px, none other by 0.01."""
+    better at the seat, and of the 455 on the table one did by 0.22 px, none other by 0.01.
+    `unseen`: the inventory's boards the image does not show; a slot's height is each one's own (the
+    cell's two boards share one, so one fit serves both)."""
     spec = _spec(label)
-    seat_z = next(iter(BOARDS.values())).size[2] + spec.seated_offset[2]
-    start = pose.copy()
-    start[:3, 3] = _on_ray(T_table_cam, pose, seat_z)
     # both heights searched alike (an upright look-alike's pose is its body's fit, not its head's)
-    on_table, raised = aligner.head_fit(label, pose)[1], aligner.head_fit(label, start)
-    aligner.log.append({"label": label, "unseen_board_px": [round(on_table, 3), round(raised[1], 3)]})
-    return raised[0] if raised[1] < on_table - SEATED_HEIGHT_MARGIN_PX else pose
+    on_table = aligner.head_fit(label, pose)[1]
+    best = (pose, on_table - SEATED_HEIGHT_MARGIN_PX)
+    for seat_z in sorted({BOARDS[b].size[2] + spec.seated_offset[2] for b in unseen}):
+        start = pose.copy()
+        start[:3, 3] = _on_ray(T_table_cam, pose, seat_z)
+        raised = aligner.head_fit(label, start)
+        aligner.log.append({"label": label, "unseen_board_px": [round(on_table, 3), round(raised[1], 3)]})
+        if raised[1] < best[1]:
+            best = raised
+    return best[0]
 
 
 def _size_score(aligner, label: str, pose: np.ndarray, box) -> float:

@@ -17,7 +17,7 @@ import pybullet as pb
 
 from domains import pose as P
 from skills.arm import joint_indices
-from skills.robot_model import FINGER_FORCE, FINGER_JOINTS, FINGER_STROKE, TCP_FRAME
+from skills.robot_model import FINGER_FORCE, FINGER_JOINTS, FINGER_OPEN_FORCE, FINGER_STROKE, TCP_FRAME
 
 GRASP_FORCE_LIMIT = 60.0  # N, maximum force of the grasp constraint (its stiffness limit)
 FINGER_SPEED = 0.15  # m/s
@@ -71,14 +71,16 @@ class Gripper:
         return float(sum(s[0] for s in states))
 
     def _command(self, target: float) -> None:
-        """The valve's command: both fingers driven towards `target` with the cylinder's force."""
+        """The valve's command: both fingers driven towards `target` with the cylinder's force, the
+        throttled grip closing, line pressure opening."""
+        force = FINGER_OPEN_FORCE if target > 0 else FINGER_FORCE
         for j in self.fingers:
             pb.setJointMotorControl2(
                 self.body,
                 j,
                 pb.POSITION_CONTROL,
                 targetPosition=target,
-                force=FINGER_FORCE,
+                force=force,
                 maxVelocity=FINGER_SPEED,
                 physicsClientId=self.client,
             )

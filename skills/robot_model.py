@@ -23,6 +23,11 @@ FINGER_PAD = (0.016, 0.008, 0.045)  # width (x), thickness (y), length (z) of ea
 FINGER_STROKE = 0.025  # travel of each finger from the centre line: opening 0..50 mm
 FINGER_FORCE = 10.0  # N per finger: a small pneumatic gripper throttled for 15-30 g parts. At 40 N pybullet's
 # soft contacts let the pads sink 2 mm into a button head and shove it 1.6 mm off-centre (measured).
+# N per finger opening: the valve's other port takes line pressure, unthrottled (a regulator on the closing
+# port alone is how a pneumatic gripper is set for light parts). At 10 N the pads stayed shut on a safety
+# button's head now and then (pybullet put the contact normals between pad and cylinder on the pad's far
+# side, so each finger pushed against about its own force: bench/solve.py seed 67); 20 N frees them.
+FINGER_OPEN_FORCE = 20.0
 TCP_FROM_FLANGE = GRIPPER_BODY[2] + FINGER_PAD[2] - 0.012  # between the pads, 12 mm up from the tips
 
 ARM_ACCELERATION_LIMIT = 4.0  # rad/s^2, a conservative collaborative-robot setting

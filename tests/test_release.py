@@ -1,0 +1,29 @@
+"""Letting go at line pressure: the fingers open off a safety button's head where, at the throttled
+grip's 10 N, pybullet's contacts (their normals on the pads' far side) held them shut."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("torch", reason="posenet extra not installed")
+pytest.importorskip("onnxruntime", reason="posenet extra not installed")
+
+from bench.solve import episode  # noqa: E402
+from perception.posenet.plugin import default_checkpoint  # noqa: E402
+from skills import gripper  # noqa: E402
+
+# the bench's scene 67, one safety-button insertion, on the shipped net's poses: the pads stayed shut
+# on the seated head at 10 N (session 10's contact fault, which these poses set off again in session 16)
+JOB = (67, "insert_one", 0.0)
+
+
+@pytest.mark.parametrize("force", [10.0, gripper.FINGER_OPEN_FORCE])
+def test_the_fingers_open_off_the_seated_head(force, monkeypatch):
+    monkeypatch.setattr(gripper, "FINGER_OPEN_FORCE", force)
+    record = episode(JOB, "posenet", str(default_checkpoint()))
+    stuck = [e for e in record["events"] if e["event"] == "fingers stuck"]
+    if force < gripper.FINGER_FORCE * 1.5:  # the throttled force, as before: the fault this mends
+        assert stuck and not record["success"], "the 10 N release no longer sticks here: pick another case"
+    else:
+        assert not stuck and record["success"], record["events"]
+        assert record["inserts"] == [{"button": "safety_button", "ok": True}]

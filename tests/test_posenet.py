@@ -412,6 +412,31 @@ def test_an_inventory_object_seen_nowhere_is_taken_at_its_best_weak_reading():
     assert sorted((d.label, d.score) for d in both) == [("board2", 0.5), ("board3", 0.67), ("board3", 0.98)]
 
 
+def test_a_look_alike_read_under_the_other_ones_name_is_recalled_unnamed():
+    """The arrow seated beside the safety button read as a second red at 0.24, the real red strong
+    across the table: recalled as `unknown_button` for its face to name; not a weak twin overlapping
+    the strong red, and not while a part is held."""
+    from perception.posenet.plugin import recall_inventory
+    from perception.posenet.predict import PoseDetection
+
+    def det(label, score, x):
+        return PoseDetection(label, score, np.array([x, 300.0, x + 40.0, 350.0]), np.eye(3), np.array([0.0, 0.0, 0.5]))
+
+    inventory = ("board3", "red_button", "arrow_button", "safety_button")
+    found = [det("red_button", 0.95, 400.0), det("safety_button", 0.98, 700.0), det("red_button", 0.24, 900.0)]
+    kept = recall_inventory(found, 0.3, inventory)
+    assert [(d.label, d.score) for d in kept][-1] == ("unknown_button", 0.24)
+    twin = [*found[:2], det("red_button", 0.24, 405.0)]  # over the strong red's box: its duplicate
+    assert all(d.label != "unknown_button" for d in recall_inventory(twin, 0.3, inventory))
+    assert all(d.label != "unknown_button" for d in recall_inventory(found, 0.3, inventory, held="red_button"))
+    # a strong unnamed look-alike already stands for the missing one
+    unnamed = recall_inventory([*found, det("unknown_button", 0.6, 100.0)], 0.3, inventory)
+    assert [d.label for d in unnamed].count("unknown_button") == 1
+    # the arrow's own weak reading, where there is one, is taken as the arrow instead
+    own = recall_inventory([*found, det("arrow_button", 0.12, 100.0)], 0.3, inventory)
+    assert [d.label for d in own][-1] == "arrow_button" and all(d.label != "unknown_button" for d in own)
+
+
 def test_a_button_seated_behind_the_safety_button_is_still_found():
     """The shipped network scores a small button seated behind the safety button in the two-slot board
     (half its head in view) at 0.12: the inventory recall takes it and seats it, so the state after

@@ -40,6 +40,7 @@ SHIPPED = Path(__file__).parent / "checkpoints" / "cell_near_lite.pt"
 # safety button in the two-slot board shows half its head and scores 0.12 (bench/solve three seeds 12
 # and 58 lost it at 0.15 and found no plan from a state without it)
 RECALL_FLOOR = 0.1
+LOOK_ALIKE_TWIN_IOU = 0.3  # a weak look-alike reading over a strong one's box by more is its duplicate
 DEFAULT_TILT_SIGMA = 20.0  # degrees: tilt error assumed for a network without a measured calibration
 # m: a button centre this close to a slot's axis is taken to sit in it. Unambiguous up to 25 mm: the
 # next slot is 50 mm on, and a button standing on the table beside a board (60 mm wide, end slots 30 mm
@@ -686,7 +687,7 @@ def on_seen_marker(centre_cam: np.ndarray, T_table_cam: np.ndarray, markers) -> 
     return False
 
 
-def recall_inventory(detections: list, acting: float, inventory) -> list:
+def recall_inventory(detections: list, acting: float, inventory, held: str | None = None) -> list:
     """The detections at or above the acting score, plus, for each inventory object with none there, its
     best detection down to RECALL_FLOOR. The inventory says the object is in the cell, so a weak reading
     of it is better than none (a button seated in a board, seen from above, scores lower than one on
@@ -696,7 +697,8 @@ def recall_inventory(detections: list, acting: float, inventory) -> list:
     strongly a second time while the inventory's other board is not seen strongly is that other board
     (bench/solve insert_one seed 72: board2 read as a second board3 at 0.67, while the best board2
     reading, 0.21, lay on the safety button 160 mm away). The edge alignment then fits it with its own
-    outline."""
+    outline. A look-alike seen under the other's name is recalled too (`_look_alike_recall`), but not
+    while a part is `held` (the name believed in the gripper), whose own readings may be that one."""
     strong = sorted((d for d in detections if d.score >= acting), key=lambda d: -d.score)
     unseen_boards = [b for b in BOARDS if b in inventory and all(d.label != b for d in strong)]
     kept: set[str] = set()
@@ -709,7 +711,37 @@ def recall_inventory(detections: list, acting: float, inventory) -> list:
     for d in sorted(detections, key=lambda d: -d.score):
         if d.score < acting and d.label in inventory and d.label not in seen:
             weak.setdefault(d.label, d)
-    return strong + list(weak.values())
+    recalled = strong + list(weak.values())
+    return recalled if held else recalled + _look_alike_recall(detections, acting, inventory, strong, weak)
+
+
+def _look_alike_recall(detections: list, acting: float, inventory, strong: list, weak: dict) -> list:
+    """For each look-alike of the inventory with no reading of its own, the best weak
+    reading of the look-alike body under another look-alike's name, where that name is taken already
+    at the acting score, as `unknown_button`, for its face or elimination to name. The red and arrow
+    buttons are one body, and a reading of a name the cell holds once, seen elsewhere strongly, is the
+    other button or a duplicate: an arrow seated beside the safety button's wide head read as a second
+    red at 0.24, the real red at 0.95 across the table, and its slot read empty after a true insertion
+    (bench/solve three seed 67). A duplicate overlaps its strong twin, and is left (box IoU above
+    LOOK_ALIKE_TWIN_IOU with any strong look-alike reading)."""
+    from perception.metrics import iou
+
+    body = (*LOOK_ALIKES, UNKNOWN_BUTTON)
+    taken = {d.label for d in strong}
+    missing = [n for n in LOOK_ALIKES if n in inventory and n not in taken and n not in weak]
+    # a strong unnamed reading already stands for one of them (the naming's elimination)
+    wanted = len(missing) - sum(d.label == UNKNOWN_BUTTON for d in strong)
+    twins = np.array([d.box for d in strong if d.label in body], float).reshape(-1, 4)
+    out = []
+    for d in sorted(detections, key=lambda d: -d.score):
+        if len(out) >= wanted:
+            break
+        if d.score >= acting or d.label not in body or (d.label != UNKNOWN_BUTTON and d.label not in taken):
+            continue
+        if len(twins) and iou(np.asarray(d.box, float)[None], twins).max() > LOOK_ALIKE_TWIN_IOU:
+            continue
+        out.append(replace(d, label=UNKNOWN_BUTTON))
+    return out
 
 
 def name_detections(located, inventory) -> list[Detection]:
@@ -799,7 +831,7 @@ class PosenetPerception(Perception):
         T_table_cam = np.linalg.inv(T_cam_table)
         on_marker = [on_seen_marker(d.t, T_table_cam, seen_markers) for d in found]
         plausible = [d for d, clash in zip(found, on_marker, strict=True) if not clash]
-        raw = recall_inventory(plausible, acting, observation.inventory)
+        raw = recall_inventory(plausible, acting, observation.inventory, observation.believed_held)
         if observation.marker_pose is not None:
             world_of_table = observation.marker_pose
         else:

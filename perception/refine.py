@@ -519,6 +519,11 @@ class EdgeAligner:
         visible = self.visible if self.occluders else None
         return _search(points, pose, self.T_cam_table, self.K, self.padded, self.field.shape, stages, visible)
 
+    def body_cost(self, label: str, pose: np.ndarray) -> float:
+        """Mean edge distance (px) of button `label`'s whole body outline at `pose` (table frame),
+        unsearched: how well a placed or tried hypothesis already fits, as `fit` scores it."""
+        return self.in_frame_cost(body_outline(_body(label), pose, self.camera), pose)
+
     def board_cost(self, label: str, pose: np.ndarray) -> float:
         """Mean edge distance (px) of board `label`'s outline at `pose` (table frame), as it is searched."""
         return self.in_frame_cost(_board_points(label, pose, self.camera), pose)

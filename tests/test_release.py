@@ -17,12 +17,13 @@ from skills import gripper  # noqa: E402
 JOB = (67, "insert_one", 0.0)
 
 
-@pytest.mark.parametrize("force", [10.0, gripper.FINGER_OPEN_FORCE])
-def test_the_fingers_open_off_the_seated_head(force, monkeypatch):
+# the throttled grip's force, as the release had before (the fault this mends), and line pressure
+@pytest.mark.parametrize(("force", "sticks"), [(gripper.FINGER_FORCE, True), (gripper.FINGER_OPEN_FORCE, False)])
+def test_the_fingers_open_off_the_seated_head(force, sticks, monkeypatch):
     monkeypatch.setattr(gripper, "FINGER_OPEN_FORCE", force)
     record = episode(JOB, "posenet", str(default_checkpoint()))
     stuck = [e for e in record["events"] if e["event"] == "fingers stuck"]
-    if force < gripper.FINGER_FORCE * 1.5:  # the throttled force, as before: the fault this mends
+    if sticks:
         assert stuck and not record["success"], "the 10 N release no longer sticks here: pick another case"
     else:
         assert not stuck and record["success"], record["events"]

@@ -31,7 +31,7 @@ from perception.aruco import MarkerNotFoundError, detect, detect_table, find_mar
 from perception.faces import FaceReading, read_face
 from perception.plugin import Detection, Observation, Perception, TruthSource
 from perception.posenet.data import cut_by_image, region_box
-from perception.refine import EdgeAligner, body_outline, edge_fields
+from perception.refine import EdgeAligner, edge_fields
 from perception.visibility import MIN_FACE_PX, face_px_in_frame, face_visible
 
 # cell_lite.pt (the cell set alone, sessions 7-10) stays beside it for the rows measured with it
@@ -311,8 +311,7 @@ def _in_unseen_board(aligner, label: str, pose: np.ndarray, T_table_cam: np.ndar
 def _size_score(aligner, label: str, pose: np.ndarray, box) -> float:
     """How well a placed button's whole body fits the image: mean edge distance (px) less
     REST_BOX_WEIGHT_PX per unit of its hull's IoU with the network's box, as `rest_choice` weighs them."""
-    name = _spec(label).name
-    cost = aligner.in_frame_cost(body_outline(name, pose, aligner.camera), pose)
+    cost = aligner.body_cost(label, pose)
     return cost - REST_BOX_WEIGHT_PX * _box_iou(aligner, label, pose, box)
 
 
@@ -489,10 +488,7 @@ def verify_rest(
             on_top[:3, 3] = _on_ray(T_table_cam, T_table_obj, top + _spec(label).height / 2)
             # searched only where, unsearched, it is already near a fit (a seated button's is not: 14 mm
             # higher, its outline lies off every edge): a search for each seated button cost frame time
-            if (
-                aligner.in_frame_cost(body_outline(_spec(label).name, on_top, aligner.camera), on_top)
-                <= ON_BOARD_TRY_PX
-            ):
+            if aligner.body_cost(label, on_top) <= ON_BOARD_TRY_PX:
                 candidates["on_board"] = on_top
     for r in _spec(label).resting_poses:
         pose = support_prior(label, T_table_obj, T_table_cam, rest=r)

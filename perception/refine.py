@@ -422,9 +422,12 @@ class EdgeAligner:
 
     def _other_length(self, label: str, other: str, pose: np.ndarray, within: float) -> tuple | None:
         """Board `other` fitted from `pose` (board `label`'s fit) slid half the length difference
-        towards either end, where the better slide, unsearched, costs `within` px or less: (pose, px)."""
+        towards either end, or left centred on it, where the best start, unsearched, costs `within` px
+        or less: (pose, px). A cut board's fit shares one end with the true board, an uncut one's its
+        centre: a board3 in full view, read board2, was fitted as a board2 on its middle, whose ends
+        lay between the holes (near AR data, seed 23: its buttons left unseated, 10-12 mm off)."""
         half = (BOARDS[other].size[0] - BOARDS[label].size[0]) / 2
-        starts = [pose @ P.make((s, 0.0, 0.0)) for s in (half, -half)]  # along the board's length
+        starts = [pose @ P.make((s, 0.0, 0.0)) for s in (half, -half, 0.0)]  # along the board's length
         tried = [self.in_frame_cost(_board_points(other, T, self.camera), T) for T in starts]
         if not min(tried) <= within:
             return None

@@ -57,6 +57,7 @@ LENGTH_MARGIN_PX = 0.2
 # run 0.3-3.6 px, the truncation is 6): its length is not read from them (two near AR images of one
 # background renamed a detection 0.3 m off the table, fitting 5.1 px, and so hid the board it named)
 BOARD_SEEN_PX = 4.0
+BOARD_RETRY_PX = 2.0  # px: a board's fit this poor is searched again half a slot pitch along (`board`)
 OCCLUSION_DEPTH_M = 0.001  # a point this far behind an occluder's surface is hidden by it
 PART_RADIUS_M = 0.04  # every button's model points lie within this of its frame's origin (the occlusion's bound)
 # px: a board is an occluder only where its edges hold it this well (95-97 % of the near AR splits'
@@ -375,10 +376,21 @@ class EdgeAligner:
         self.occluders: list[tuple[np.ndarray, tuple]] = []
 
     def board(self, label: str, pose: np.ndarray) -> np.ndarray:
-        """A board lying flat, turned and slid onto its edges."""
+        """A board lying flat, turned and slid onto its edges. A fit still worse than BOARD_RETRY_PX
+        is searched again from half a slot pitch along its length either way, and the best kept: the
+        network's centre of a board can be 25-30 mm off, beyond the first stage's reach, and the search
+        then settles half a pitch along, the outline's ends between the true ones."""
         if label not in BOARDS or pose[2, 2] < 0.99:
             return pose
-        return self._note(label, pose, *self._search(_board_points(label, pose, self.camera), pose, BOARD_STAGES))
+        moved, before, after = self._search(_board_points(label, pose, self.camera), pose, BOARD_STAGES)
+        if after > BOARD_RETRY_PX:
+            half_pitch = BOARDS[label].pitch / 2
+            for s in (half_pitch, -half_pitch):
+                start = moved @ P.make((s, 0.0, 0.0))
+                found, _, cost = self._search(_board_points(label, start, self.camera), start, BOARD_STAGES)
+                if cost < after:
+                    moved, after = found, cost
+        return self._note(label, pose, moved, before, after)
 
     def board_length(self, label: str, pose: np.ndarray) -> tuple[str, np.ndarray, tuple | None]:
         """Which board a fitted board pose is, by its edges: (label, pose, the other length's fit as

@@ -57,6 +57,7 @@ ACTING_SCORE = 0.3
 # px: a face-away hypothesis may fit the edges this much worse than a facing one that shows no design
 # (validation split: the 9 it rightly replaced fitted from 0.34 better to 0.26 worse)
 FACE_AWAY_MARGIN_PX = 0.5
+FACE_SHOW_MARGIN_PX = 1.0
 REST_BOX_WEIGHT_PX = 2.0  # px of edge distance one unit of box IoU is worth (the same sweep)
 # px by which a button placed as the other size class must fit better to be renamed (`_by_size`)
 SIZE_MARGIN_PX = 1.0
@@ -539,7 +540,10 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     outline's fit (the body fit slides 5-6 mm off a black face now and then), a lying one at both its
     ends (the edges' end, and the other end refined). Then:
     - where some hypothesis shows a design, the edges' choice stands if it is one of them, else the
-      best-fitting of them is taken;
+      best-fitting of them is taken where it fits the edges within FACE_SHOW_MARGIN_PX of the edges'
+      choice (a lying button whose red face showed at a grazing angle, fitted lying at 1.6 px, was
+      stood up at 4.2 px because the standing pose's face fell on that red: fresh near AR set, seed
+      23, three such; the same at margins 1 and 2 px, 0.5 px turned arrows the wrong way);
     - where none does, a hypothesis turning its face to the camera without a design gives way to the
       best one whose face is turned away, if that fits the edges within FACE_AWAY_MARGIN_PX;
     - the edges' choice stands where its face is turned to the camera but too little of it lies in
@@ -582,6 +586,8 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
         pick = mine
     elif showing:
         pick = mine if any(h is mine for h in showing) else min(showing, key=lambda h: h[2])
+        if pick[2] > mine[2] + FACE_SHOW_MARGIN_PX:
+            pick = mine
     elif mine[3] is not None:  # its face turned to the camera, no design on it
         away = [h for h in hypotheses if h[3] is None]
         pick = min(away, key=lambda h: h[2]) if away else mine

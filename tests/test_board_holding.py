@@ -9,6 +9,7 @@ import pytest
 
 from app.scene import Placement
 from domains import pose as P
+from perception import refine
 from perception.posenet.plugin import prior_poses
 from perception.refine import EdgeAligner
 from tests.views import error_mm, table_view
@@ -44,7 +45,6 @@ def _columns(image, K, T_cam_table, board, lo: float, hi: float):
     [
         ((-0.06, 0.06), 0.018),  # both ends beyond the image: the sides say nothing along the board
         ((-0.06, 0.06), -0.018),
-        ((-0.09, 0.03), 0.019),  # one end shows, but alone the board settles beyond its next hole
     ],
 )
 def test_a_cut_board_is_moved_onto_the_buttons_standing_in_its_slots(scene, span, along):
@@ -73,3 +73,20 @@ def test_a_board_its_edges_place_is_not_pulled_by_a_button_seen_off_centre(scene
     _, out = prior_poses(["board3", "red_button"], [0.9, 0.5], [guess, off], T_table_cam, aligner=aligner)
     assert error_mm(out[0], truth["board3"], "board3") < 1.5, aligner.log
     assert error_mm(out[1], truth["red_button"], "red_button") < 2.0, aligner.log
+
+
+def test_a_board_settled_half_a_pitch_along_is_searched_again(scene, monkeypatch):
+    """One end of the board in view, the network's centre 19 mm along it (beyond the first search
+    stage's 15 mm): the search settles beyond the next hole, its fit poor (about 3 px). Searched again
+    from half a slot pitch either way, as a fit worse than BOARD_RETRY_PX is, it comes back alone."""
+    image, K, T_cam_table, truth = scene
+    T_table_cam = np.linalg.inv(T_cam_table)
+    cut, cut_K = _columns(image, K, T_cam_table, truth["board3"], -0.09, 0.03)
+    guess = truth["board3"] @ P.make((0.019, 0.0, 0.0), P.rot_z(np.radians(2)))
+
+    def alone():
+        return prior_poses(["board3"], [0.9], [guess], T_table_cam, aligner=EdgeAligner(cut, cut_K, T_cam_table))[1][0]
+
+    assert error_mm(alone(), truth["board3"], "board3") < 1.5
+    monkeypatch.setattr(refine, "BOARD_RETRY_PX", np.inf)
+    assert error_mm(alone(), truth["board3"], "board3") > 15.0  # the fault it mends

@@ -49,6 +49,19 @@ def test_a_board_taken_for_the_other_length_is_named_by_its_edges(scene):
         assert labels == [name] and error_mm(poses[0], truth[name], name) < 1.5
 
 
+def test_a_board_in_full_view_fitted_as_the_other_length_on_its_middle_is_named_and_placed(scene):
+    """A board in full view whose fit with the other length's outline settled on its middle (both
+    ends between the true ones: the fresh near AR set, seed 23, a board3 in full view read board2):
+    neither slide to an end is the board, the outline left centred is, and it is named and placed."""
+    image, K, T_cam_table, truth = scene
+    for true_name, as_name in (("board3", "board2"), ("board2", "board3")):
+        aligner = EdgeAligner(image, K, T_cam_table)
+        middle = P.make((0.001, -0.001, 0.0)) @ truth[true_name] @ P.make(rotation=P.rot_z(np.radians(1)))
+        label, pose, _ = aligner.board_length(as_name, middle)
+        assert label == true_name, (true_name, aligner.log)
+        assert error_mm(pose, truth[true_name], true_name) < 1.5
+
+
 def _cut_past_the_holes(image, K, T_cam_table, board3):
     """The image cut where the board3 leaves it between its middle hole and where a board2 on its first
     two holes would end (20 mm from the middle of the board along it): what stays in the image is

@@ -28,7 +28,9 @@ def scene():
 def _prior(scene):
     image, K, T_cam_table, truth = scene
     board = truth["board3"]
-    stray = board @ P.make((0.0, 0.08, 0.0))  # across the board's width: on the bare table beside it
+    stray = board @ P.make(
+        (0.0, 0.12, 0.0)
+    )  # across its width, on the bare table (from 80 mm the retried fit finds the board)
     near = board @ P.make((0.002, 0.001, 0.0))
     red = P.make((0.001, -0.001, 0.0)) @ truth["red_button"]
     aligner = EdgeAligner(image, K, T_cam_table)

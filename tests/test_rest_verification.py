@@ -125,3 +125,18 @@ def test_a_look_alike_is_turned_end_for_end_and_laid_down_by_its_face(scene):
     name, (pose, _) = by_the_face(aligner, "red_button", fits, "upright")
     assert name == "side" and not face_visible(T_cam_table @ pose, face)
     assert np.linalg.norm(pose[:3, 3] - red[:3, 3]) < 0.003
+
+
+@pytest.mark.parametrize("cost, expected", [(4.0, "side"), (1.5, "seated")])
+def test_a_design_seen_overrules_the_edges_only_from_a_hypothesis_that_fits_them(scene, cost, expected):
+    """The edges' choice lies with its face turned away (the red, fitted at 1 px); another hypothesis
+    puts its face on a design (here the arrow's face, which it reads), but fits the edges `cost` px.
+    Where it fits far worse than FACE_SHOW_MARGIN_PX allows, it is a face seen through a wrong pose
+    (fresh near AR set, seed 23: a lying button stood up at 4.2 px against 1.6, where the standing
+    pose's face fell on its own red face at a grazing angle); within it, the design wins."""
+    image, K, T_cam_table, truth = scene
+    aligner = EdgeAligner(image, K, T_cam_table)
+    fits = {"side": (truth["red_button"], 1.0), "seated": (truth["arrow_button"], cost)}
+    name, (pose, _) = by_the_face(aligner, "red_button", fits, "side")
+    assert name == expected
+    assert pose is fits[expected][0]

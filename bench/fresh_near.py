@@ -17,7 +17,10 @@ from __future__ import annotations
 
 import json
 import sys
+import warnings
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -26,24 +29,31 @@ from bench.common import ar_dataset, machine, parser, write_json  # noqa: E402
 SPLITS = ("train", "val", "test")
 
 
+KEYS = ("adds_correct", "ads_mm", "ap")
+
+
 def pooled(per_split: dict[str, dict]) -> dict:
     """Each class's acting figures over all splits, weighted by its instances in each, and their mean
-    over the classes: {"per_class": {name: {adds_correct, ads_mm, ap, n}}, "average": {...}}."""
-    sums: dict[str, dict[str, float]] = {}
+    over the classes: {"per_class": {name: {adds_correct, ads_mm, ap, n}}, "average": {...}}. A figure
+    a split could not give (AD-S of a class it never detected: nan) is left out of the weighting, and a
+    class with none out of the mean, as `teachcell eval`'s average skips it."""
+    rows: dict[str, list[dict]] = {}
     for metrics in per_split.values():
         for name, row in metrics["edges"]["per_class"].items():
-            s = sums.setdefault(name, {"adds_correct": 0.0, "ads_mm": 0.0, "ap": 0.0, "n": 0})
-            for key in ("adds_correct", "ads_mm", "ap"):
-                s[key] += (row[key] or 0.0) * row["n"]
-            s["n"] += row["n"]
+            rows.setdefault(name, []).append(row)
+
+    def weighted(of: list[dict], key: str) -> float:
+        given = [(r[key], r["n"]) for r in of if r["n"] and r[key] is not None and np.isfinite(r[key])]
+        return sum(v * n for v, n in given) / sum(n for _, n in given) if given else float("nan")
+
     per_class = {
-        name: {key: s[key] / s["n"] for key in ("adds_correct", "ads_mm", "ap")} | {"n": s["n"]}
-        for name, s in sums.items()
-        if s["n"]
+        name: {key: weighted(of, key) for key in KEYS} | {"n": sum(r["n"] for r in of)}
+        for name, of in rows.items()
+        if any(r["n"] for r in of)
     }
-    average = {
-        key: sum(r[key] for r in per_class.values()) / len(per_class) for key in ("adds_correct", "ads_mm", "ap")
-    }
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a figure no class has: nan
+        average = {key: float(np.nanmean([r[key] for r in per_class.values()])) for key in KEYS}
     return {"per_class": per_class, "average": average}
 
 
@@ -71,18 +81,21 @@ def main() -> None:
     for split in SPLITS:
         out = data / "scored" / (args.tag or "shipped") / split
         done = out / "metrics.json"
-        if args.resume and done.exists() and json.loads(done.read_text()).get("checkpoint") == str(checkpoint):
-            per_split[split] = json.loads(done.read_text())
-            continue
-        evaluate(data, checkpoint, out, split=split, overlays=0, predictor=predictor)
-        per_split[split] = json.loads(done.read_text())
+        kept = json.loads(done.read_text()) if args.resume and done.exists() else {}
+        if kept.get("checkpoint") != str(checkpoint):
+            evaluate(data, checkpoint, out, split=split, overlays=0, predictor=predictor)
+            kept = json.loads(done.read_text())  # as written: numbers cleaned for JSON
+        per_split[split] = kept
     result = pooled(per_split)
     images = {split: m["images"] for split, m in per_split.items()}
     report = {
         "acting": result,
         "per_split": {
-            split: {"images": m["images"], "adds_correct": m["edges"]["average"]["adds_correct"]}
-            | {"acting_misses": m.get("acting_misses")}
+            split: {
+                "images": m["images"],
+                "adds_correct": m["edges"]["average"]["adds_correct"],
+                "acting_misses": m.get("acting_misses"),
+            }
             for split, m in per_split.items()
         },
         "n": {"images": sum(images.values()), "backgrounds": summary.get("backgrounds")},

@@ -28,9 +28,8 @@ def scene():
 def _prior(scene):
     image, K, T_cam_table, truth = scene
     board = truth["board3"]
-    stray = board @ P.make(
-        (0.0, 0.12, 0.0)
-    )  # across its width, on the bare table (from 80 mm the retried fit finds the board)
+    # across its width, on the bare table (from 80 mm off, the retried fit finds the board by itself)
+    stray = board @ P.make((0.0, 0.12, 0.0))
     near = board @ P.make((0.002, 0.001, 0.0))
     red = P.make((0.001, -0.001, 0.0)) @ truth["red_button"]
     aligner = EdgeAligner(image, K, T_cam_table)

@@ -57,6 +57,8 @@ ACTING_SCORE = 0.3
 # px: a face-away hypothesis may fit the edges this much worse than a facing one that shows no design
 # (validation split: the 9 it rightly replaced fitted from 0.34 better to 0.26 worse)
 FACE_AWAY_MARGIN_PX = 0.5
+# px: a hypothesis showing a design may fit the edges this much worse than their choice and still
+# overrule it (`by_the_face`; fresh near AR set seed 23: 1 and 2 px score alike, 0.5 px turns arrows)
 FACE_SHOW_MARGIN_PX = 1.0
 REST_BOX_WEIGHT_PX = 2.0  # px of edge distance one unit of box IoU is worth (the same sweep)
 # px by which a button placed as the other size class must fit better to be renamed (`_by_size`)

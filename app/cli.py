@@ -273,7 +273,7 @@ def cmd_dataset(args) -> int:
         seed=args.seed,
         source=source,
         mode=args.mode,
-        placement=_region(args.region),
+        placement=_slotting(_region(args.region), args.slot_probability),
         decoys=args.decoys or "",
     )
     summary = generate(args.out, backgrounds, config, skipped, workers=args.workers)
@@ -506,6 +506,19 @@ def _region(text: str):
     return PlacementConfig(x=(x0, x1), y=(y0, y1))
 
 
+def _slotting(placement, probability: float | None):
+    """`placement` with each button seated in a free slot at `probability`: raised above the default
+    for sets of loaded boards (buttons side by side, one hiding part of the next), the state the
+    loop perceives after its insertions."""
+    from dataclasses import replace
+
+    if probability is None:
+        return placement
+    if not 0.0 <= probability <= 1.0:
+        raise SceneError(f"--slot-probability {probability}: give a probability in [0, 1]")
+    return replace(placement, slot_probability=probability)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="teachcell", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -629,6 +642,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--decoys",
         default="",
         help="catalogue objects placed and rendered but never labelled, comma-separated (e.g. m6x30_hex,m8x50_socket)",
+    )
+    g.add_argument(
+        "--slot-probability",
+        type=float,
+        help="chance each button is seated in a free slot of a placed board (default: the placement's 0.4)",
     )
     g.add_argument("--backgrounds", help="folder of real photos of the table with the marker")
     g.add_argument("--calibration", help="calibration of those photos (OpenCV YAML or JSON: K, distortion)")

@@ -2,16 +2,19 @@
 and on an AR test split, raw network poses beside support-prior poses.
 
 Usage: python bench/posenet.py [--scenes 40] [--workers 1] [--resume] [--checkpoint PATH] [--data DIR]
-       [--ar-images 400] [--fps-frames 30] [--ideal-camera] [--tag NAME] [--only-fps]
-`--scenes` full cell renders (physics-settled random scenes with seeds 5000 + i, never used for training,
-seen through `app.scene.with_sensor`'s camera: sensor noise, blur and a distorting lens, which the plugin
-undistorts from the calibration; `--ideal-camera` for none of it), scored against simulator truth; each
-also gives the scene manager's predicates against the truth state. `--data` adds the test split of an
-AR dataset. FPS is the plugin end to end (undistortion, marker, crop, network, decode, prior, edge
-alignment, scene manager) on this CPU; `phi0` is timed with untrained weights (speed only: no phi0
-checkpoint is trained on two cores). Speed wants the CPU to itself: `--fps-frames 0` skips it while
-other jobs run, `--only-fps` measures it later into the same results file. About 8 min for
-`--scenes 30 --ar-images 400` beside nothing else.
+       [--ar-images 400] [--fps-frames 30] [--ideal-camera] [--tag NAME] [--only-fps] [--loaded 20]
+`--scenes` full cell renders (physics-settled random scenes with seeds 5000 + i, never used for training, seen
+through `app.scene.with_sensor`'s camera: sensor noise, blur and a distorting lens, which the plugin
+undistorts from the calibration; `--ideal-camera` for none of it), scored against simulator truth; each also
+gives the scene manager's predicates against the truth state. Those are first looks, where a third of the
+buttons sit in slots. `--loaded` more scenes (seeds 6000 + i) have every button seated, so at least two sit
+side by side on one board: the state the loop perceives after its second insertion, where a net that reads a
+seated button beside another as an empty slot stops a task (session 18's net, scene 12). `--data` adds the
+test split of an AR dataset. FPS is the plugin end to end (undistortion, marker, crop, network, decode, prior,
+edge alignment, scene manager) on this CPU; `phi0` is timed with untrained weights (speed only: no phi0
+checkpoint is trained on two cores). Speed wants the CPU to itself: `--fps-frames 0` skips it while other jobs
+run, `--only-fps` measures it later into the same results file. About 8 min for `--scenes 30 --ar-images 400`
+beside nothing else; the 20 loaded scenes add half a minute.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import numpy as np  # noqa: E402
 from bench.common import machine, parser, run_scenes, worker_threads, write_json  # noqa: E402
 
 SEED_BASE = 5000
+LOADED_SEED_BASE = 6000  # loaded scenes: every button seated
 _PLUGIN = {}
 
 
@@ -55,16 +59,16 @@ def truth_instances(cell, classes, T_cam_world):
     return out
 
 
-def held_out_scene(seed: int, sensor: bool = True):
+def held_out_scene(seed: int, sensor: bool = True, loaded: bool = False):
     """Held-out scene `seed` (SEED_BASE + seed, never trained on), through the sensor unless `sensor`
-    is off."""
+    is off; `loaded`: LOADED_SEED_BASE + seed with every button in a slot."""
     from app.scene import random_scene, with_sensor
 
-    spec = random_scene(SEED_BASE + seed)
+    spec = random_scene(LOADED_SEED_BASE + seed, slot_probability=1.0) if loaded else random_scene(SEED_BASE + seed)
     return with_sensor(spec) if sensor else spec
 
 
-def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
+def cell_scene(seed: int, checkpoint: str, sensor: bool = True, loaded: bool = False) -> dict:
     from app.cell import Cell
     from app.executor import observe
     from app.judge import truth_state
@@ -74,7 +78,7 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
 
     plugin = _plugin(checkpoint)
     classes = plugin.predictor.classes
-    with Cell(held_out_scene(seed, sensor)) as cell:
+    with Cell(held_out_scene(seed, sensor, loaded)) as cell:
         obs = observe(cell)
         t0 = time.perf_counter()
         dets = plugin.perceive(obs)
@@ -98,6 +102,8 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True) -> dict:
     p, t = slot_atoms(state), slot_atoms(truth)
     return {
         "seed": seed,
+        "missed_atoms": sorted(t - p),
+        "extra_atoms": sorted(p - t),
         "rows": scored["rows"],
         "rows_edges": scored["rows_edges"],
         "state_exact": p == t,
@@ -151,7 +157,7 @@ def untrained_checkpoint(preset_name: str, like: str, folder: Path) -> str:
     return str(path)
 
 
-def cell_summary(recs: list[dict], checkpoint: str, scenes: int, sensor: bool) -> dict:
+def cell_summary(recs: list[dict], checkpoint: str, scenes: int, sensor: bool, base: int = SEED_BASE) -> dict:
     """Per-class and average AP / AD-S / ADD-S (raw, prior, edges) and slot-atom F1 over scored scenes."""
     from perception.posenet.evaluate import variant_summaries
 
@@ -163,23 +169,28 @@ def cell_summary(recs: list[dict], checkpoint: str, scenes: int, sensor: bool) -
     rec_ = atoms["tp"] / max(1, atoms["tp"] + atoms["fn"])
     return {
         "N": len(recs),
-        "seeds": f"{SEED_BASE}..{SEED_BASE + scenes - 1}",
+        "seeds": f"{base}..{base + scenes - 1}",
         "camera": "sensor: noise 2, blur 0.6 px, lens AZURE_LIKE_DISTORTION" if sensor else "ideal",
         **variant_summaries(rows, rows_edges, classes),
         "slot_state_exact": sum(r["state_exact"] for r in recs) / max(1, len(recs)),
         "slot_atoms": atoms | {"precision": prec, "recall": rec_, "f1": 2 * prec * rec_ / max(1e-9, prec + rec_)},
         "marker_error_mm_mean": float(np.mean([r["marker_error_mm"] for r in recs])) if recs else None,
         "ambiguous_detections": sum(r["ambiguous"] for r in recs),
+        "wrong_atoms": {  # per scene: true atoms not perceived (-) and perceived atoms not true (+)
+            str(r["seed"]): [f"-{a}" for a in r["missed_atoms"]] + [f"+{a}" for a in r["extra_atoms"]]
+            for r in recs
+            if r.get("missed_atoms") or r.get("extra_atoms")
+        },
     }
 
 
 class Work:
-    def __init__(self, checkpoint: str, sensor: bool, workers: int):
-        self.checkpoint, self.sensor, self.workers = checkpoint, sensor, workers
+    def __init__(self, checkpoint: str, sensor: bool, workers: int, loaded: bool = False):
+        self.checkpoint, self.sensor, self.workers, self.loaded = checkpoint, sensor, workers, loaded
 
     def __call__(self, seed: int) -> dict:
         worker_threads(self.workers)
-        return cell_scene(seed, self.checkpoint, self.sensor)
+        return cell_scene(seed, self.checkpoint, self.sensor, self.loaded)
 
 
 def main() -> None:
@@ -191,6 +202,7 @@ def main() -> None:
     p.add_argument("--ideal-camera", action="store_true", help="cell scenes without noise, blur and lens")
     p.add_argument("--tag", default="", help="results as posenet_TAG.json (to compare checkpoints)")
     p.add_argument("--only-fps", action="store_true", help="measure speed only, into the existing results file")
+    p.add_argument("--loaded", type=int, default=20, help="cell scenes with every button seated (default 20)")
     args = p.parse_args()
     name = f"posenet_{args.tag}" if args.tag else "posenet"
     from perception.posenet.evaluate import VARIANTS, _clean, evaluate
@@ -223,6 +235,11 @@ def main() -> None:
         work = Work(checkpoint, not args.ideal_camera, args.workers)
         recs = run_scenes(name, work, range(args.scenes), args.workers, args.resume, args.out)
         result["cell_scenes"] = cell_summary(recs, checkpoint, args.scenes, not args.ideal_camera)
+        if args.loaded:
+            work = Work(checkpoint, not args.ideal_camera, args.workers, loaded=True)
+            recs = run_scenes(f"{name}_loaded", work, range(args.loaded), args.workers, args.resume, args.out)
+            summary = cell_summary(recs, checkpoint, args.loaded, not args.ideal_camera, LOADED_SEED_BASE)
+            result["cell_scenes_loaded"] = summary
         if args.data:
             m = evaluate(args.data, Path(checkpoint), Path(tmp) / "ar", limit=args.ar_images, overlays=0)
             result["ar_test"] = {
@@ -237,16 +254,22 @@ def main() -> None:
         "fps_frames": args.fps_frames,
         "ar_images": args.ar_images if args.data else 0,
         "ideal_camera": args.ideal_camera,
+        "loaded": args.loaded,
     }
     write_json(args.out / f"{name}.json", _clean(result))
-    for where in ("cell_scenes", "ar_test"):
+    for where in ("cell_scenes", "cell_scenes_loaded", "ar_test"):
         if where in result:
             for key in VARIANTS:
                 a = result[where][key]["average"]
                 print(
                     f"{where} {key}: AP {a['ap']:.3f}  AD-S {a['ads_mm']:.2f} mm  ADD-S {100 * a['adds_correct']:.1f} %"
                 )
-    print(f"slot atoms F1 {result['cell_scenes']['slot_atoms']['f1']:.3f}; wrote {args.out / (name + '.json')}")
+    for where in ("cell_scenes", "cell_scenes_loaded"):
+        if where in result:
+            r = result[where]
+            f1, exact = r["slot_atoms"]["f1"], 100 * r["slot_state_exact"]
+            print(f"{where}: slot atoms F1 {f1:.3f}, state exact {exact:.0f} %")
+    print(f"wrote {args.out / (name + '.json')}")
 
 
 if __name__ == "__main__":

@@ -356,3 +356,20 @@ def test_two_worker_processes_write_the_same_dataset_as_one(tmp_path, background
             for jpg in (scene / "rgb").glob("*.jpg"):
                 other = tmp_path / split / scene.name / "rgb" / jpg.name
                 assert np.array_equal(cv2.imread(str(jpg)), cv2.imread(str(other)))
+
+
+def test_slot_probability_loads_every_board_and_a_bad_one_is_refused(tmp_path, capsys):
+    """`--slot-probability 1` seats every button (three buttons, five slots): the loaded boards the loop
+    sees after its insertions; a value outside [0, 1] is refused in one line before any work."""
+    out = tmp_path / "loaded"
+    argv = ["dataset", "generate", "--capture", "2", "--n", "3", "--slot-probability", "1", "--out", str(out)]
+    assert main(argv) == 0
+    for scene in (out / s for s in ("train", "val", "test")):
+        for folder in scene.glob("*/"):
+            for im in json.loads((folder / "scene_semantic_gt.json").read_text()).values():
+                assert sorted(b for b in im["slots"].values() if b) == sorted(BUTTONS), im
+    assert json.loads((out / "dataset.json").read_text())["config"]["placement"]["slot_probability"] == 1.0
+    capsys.readouterr()
+    code = main(["dataset", "generate", "--capture", "2", "--n", "2", "--slot-probability", "1.5", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code != 0 and "--slot-probability 1.5" in err and "[0, 1]" in err and len(err.splitlines()) == 1

@@ -17,8 +17,9 @@ from skills import gripper  # noqa: E402
 # sessions 13-18, kept for this case): the pads stayed shut on the seated head at 10 N (session 10's
 # contact fault). The fault hangs on the exact poses: session 19's net sets it off in none of the bench's
 # 100 insert_one scenes, nor do the oracle's poses, and on `cell_lite.pt`'s the pads stick even at line
-# pressure; so the case is pinned to a checkpoint of its own.
-CHECKPOINT = Path(__file__).resolve().parents[1] / "perception" / "posenet" / "checkpoints" / "cell_near_lite_s13.pt"
+# pressure; so the case is pinned to a checkpoint of its own, kept beside this test (not among the
+# package's checkpoints, which an install carries).
+CHECKPOINT = Path(__file__).with_name("cell_near_lite_s13.pt")
 JOB = (67, "insert_one", 0.0)
 
 

@@ -318,6 +318,7 @@ def cmd_train(args) -> int:
         workers=args.workers,
         time_budget_s=args.time_budget_min * 60 if args.time_budget_min else None,
         init=str(args.init) if args.init else None,
+        edge_cut=_probability("--edge-cut", args.edge_cut),
     )
     try:
         result = train(cfg, Path(args.out))
@@ -514,9 +515,14 @@ def _slotting(placement, probability: float | None):
 
     if probability is None:
         return placement
-    if not 0.0 <= probability <= 1.0:
-        raise SceneError(f"--slot-probability {probability}: give a probability in [0, 1]")
-    return replace(placement, slot_probability=probability)
+    return replace(placement, slot_probability=_probability("--slot-probability", probability))
+
+
+def _probability(flag: str, value: float) -> float:
+    """`value` when it is a probability, else a one-line refusal naming `flag`."""
+    if not 0.0 <= value <= 1.0:
+        raise SceneError(f"{flag} {value}: give a probability in [0, 1]")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -684,6 +690,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-budget-min", type=float, help="stop after this many minutes; re-run to go on")
     p.add_argument(
         "--init", help="go on from this checkpoint's weights (e.g. the shipped one; same preset and classes)"
+    )
+    p.add_argument(
+        "--edge-cut",
+        type=float,
+        default=0.0,
+        help="chance a training image has one or two borders moved in by 5-25 %% (more parts cut by the "
+        "image's edge, as near setups see them; default 0)",
     )
     p.set_defaults(func=cmd_train)
 

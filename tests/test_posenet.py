@@ -21,7 +21,9 @@ from perception.dataset import DatasetConfig, generate  # noqa: E402
 from perception.metrics import add, adi, average_precision, match_detections  # noqa: E402
 from perception.placement import PlacementConfig  # noqa: E402
 from perception.posenet.data import (  # noqa: E402
+    MEAN,
     SCALE_RANGE,
+    STD,
     PoseDataset,
     class_info,
     collate,
@@ -227,6 +229,84 @@ def test_one_network_trains_on_two_datasets_each_image_cropped_to_its_own_region
     (other / "models_info.json").write_text(json.dumps(info))
     with pytest.raises(DatasetError, match="need the same objects"):
         same_classes([data, other.parent])
+
+
+def test_an_edge_cut_pads_the_image_as_its_edge_and_asks_only_for_what_stays_in_view(near_data, monkeypatch):
+    """With its borders moved in, a training image is padded beyond them as the warp pads beyond the
+    real edge; each target box lies inside what is left; a part cut too far is ignored, not taught as
+    background; without augmentation nothing changes."""
+    from perception.posenet.data import GREY, edge_cut, fill_outside
+
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        x0, y0, x1, y1 = edge_cut((720, 1280), rng)
+        assert 0 <= x0 < x1 <= 1280 and 0 <= y0 < y1 <= 720
+        moved = [x0 / 1280, y0 / 720, 1 - x1 / 1280, 1 - y1 / 720]
+        assert 1 <= sum(m > 0 for m in moved) <= 2 and max(moved) <= 0.25 + 1e-3
+    img = np.full((10, 20, 3), 7, np.uint8)
+    filled = fill_outside(img, (5, 2, 20, 10))
+    assert (filled[:, :5] == GREY).all() and (filled[:2] == GREY).all() and (filled[2:, 5:] == 7).all()
+
+    classes = class_info(near_data)
+    preset = PRESETS["lite"]
+    monkeypatch.setattr("perception.posenet.data.colour_augment", lambda img, rng: img)  # geometry alone
+    plain = PoseDataset(near_data, "train", preset, classes, augment=False, edge_cut=1.0)
+    cut = PoseDataset(near_data, "train", preset, classes, augment=True, edge_cut=1.0)
+    whole = PoseDataset(near_data, "train", preset, classes, augment=True, edge_cut=0.0)
+    unaugmented = PoseDataset(near_data, "train", preset, classes, augment=False)
+    assert np.array_equal(plain[0]["image"], unaugmented[0]["image"])
+    grey = (np.array(GREY[::-1], np.float32) - MEAN) / STD  # the padding's RGB after normalisation
+    area = {"cut": 0.0, "whole": 0.0}  # of the target boxes: the moved edges cut and take out parts
+    padded_samples = 0
+    for epoch in range(3):
+        cut.set_epoch(epoch)
+        whole.set_epoch(epoch)
+        for i in range(len(cut)):
+            s = cut[i]
+            padded = np.isclose(s["image"], grey[:, None, None], atol=0.02).all(0)
+            padded_samples += padded.mean() > 0.01  # a moved border the crop reaches is padding
+            for b in s["boxes"]:  # every target is mostly in the unpadded part of the input
+                x0, y0, x1, y1 = np.round(b).astype(int)
+                assert padded[max(y0, 0) : y1, max(x0, 0) : x1].mean() < 0.5
+            for key, sample in (("cut", s), ("whole", whole[i])):
+                b = sample["boxes"]
+                area[key] += float(((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])).sum())
+    assert area["cut"] < 0.9 * area["whole"], area
+    assert padded_samples >= 1.5 * len(cut)
+    monkeypatch.setattr("perception.posenet.data.EDGE_CUT_RANGE", (0.3, 0.5))  # deep cuts: some part half out
+    ignored = sum(len(cut[i]["ignore"]) for i in range(len(cut)))
+    assert ignored > 0
+
+
+def test_an_ignored_part_is_neither_target_nor_background():
+    """The focal loss gets no gradient from the anchors over a part too cut to ask for, and does from
+    those elsewhere: the network is not taught that the part is not there."""
+    from perception.posenet.anchors import NEGATIVE_IOU, box_iou
+
+    preset = PRESETS["tiny"]
+    model = PoseNet(preset, 2, load_pretrained=False).eval()
+    with torch.no_grad():
+        out = model(torch.zeros(1, 3, *preset.input_hw))
+    out = {k: v.detach().clone().requires_grad_(k == "cls") for k, v in out.items()}
+    ignored = torch.tensor([[40.0, 40.0, 72.0, 72.0]])
+    batch = {
+        "K": torch.eye(3)[None] * 100,
+        "cls": torch.tensor([[0]]),
+        "R": torch.eye(3)[None, None],
+        "t": torch.tensor([[[0.0, 0.0, 0.5]]]),
+        "boxes": torch.tensor([[[4.0, 4.0, 20.0, 20.0]]]),
+        "ignore": [ignored],
+    }
+    points, sym = torch.zeros(2, 10, 3), torch.tensor([False, False])
+    posenet_loss(out, batch, model.anchors, model.strides, points, sym)["loss"].backward()
+    grad = out["cls"].grad[0].abs().sum(-1)
+    over = box_iou(model.anchors, ignored).max(1).values >= NEGATIVE_IOU
+    assert over.any() and (grad[over] == 0).all()
+    assert (grad[~over] > 0).float().mean() > 0.9
+    batch["ignore"] = [torch.zeros(0, 4)]
+    out["cls"].grad = None
+    posenet_loss(out, batch, model.anchors, model.strides, points, sym)["loss"].backward()
+    assert (out["cls"].grad[0].abs().sum(-1)[over] > 0).all()  # without it they are background
 
 
 def test_eval_writes_metrics_csv_and_overlays(run, data, tmp_path, capsys):

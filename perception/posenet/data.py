@@ -19,18 +19,29 @@ import numpy as np
 import trimesh
 
 from perception import bop
-from perception.posenet.geometry import Warp, colour_augment, frame_warp, project, roi_warp
+from perception.posenet.geometry import GREY, Warp, colour_augment, frame_warp, project, roi_warp
 from perception.posenet.presets import Preset
 
 ROI_PAD = 0.03  # m around the placement box: objects overhang their centre's box
 ROI_HEIGHT = 0.07  # m above the table: the tallest part (safety button standing on a slot) is lower
-MIN_VISIBLE = 0.15
+MIN_VISIBLE = 0.15  # objects less visible than this are not trained on
+# A part counts as a target when at least this share of its full box lies in the network's input
+# (and in the image, where an edge cut has moved the image's edge in); one less in view is neither
+# target nor background: its anchors are ignored, so the network is never taught that a part the
+# image's edge cuts is not there
+MIN_BOX_IN_VIEW = 0.5
+# Edge cut: fresh near images lose most of their parts to the image's edge (a part with under 90 %
+# of its box in the image is missed 13 times as often as one wholly in it, session 20), and the
+# generator cuts few. With this chance a training image has one or two of its borders moved in by 5
+# to 25 % of its size and filled as the warp pads outside the image, so the network meets many more
+# cut parts, drawn exactly as the real edge draws them
+EDGE_CUT_RANGE = (0.05, 0.25)
 # The scale augmentation moves only the object's centre in depth (t_z / s), a rigid stand-in for the
 # image zoom: a point dz off the centre's depth and u pixels off the principal point lands off by about
 # u (s - 1) dz / z. At EfficientPose's 0.7-1.3 that is 3-4 input pixels for a part at the edge of this
 # camera's view (measured against the warped masks in tests/test_posenet.py); 0.85-1.15 halves it.
 # The region-of-interest crop already takes out the camera's distance, so little range is lost.
-SCALE_RANGE = (0.85, 1.15)  # objects less visible than this are not trained on
+SCALE_RANGE = (0.85, 1.15)
 MEAN = np.array([0.485, 0.456, 0.406], np.float32) * 255
 STD = np.array([0.229, 0.224, 0.225], np.float32) * 255
 _SCALE, _OFFSET = 1.0 / STD, -MEAN / STD
@@ -259,12 +270,14 @@ class PoseDataset:
         augment: bool,
         seed: int = 0,
         box: tuple | None = None,
+        edge_cut: float = 0.0,
     ):
         self.frames = [f for r in dataset_roots(root) for f in read_split(r, split, classes)]
         if not self.frames:
             raise DatasetError(f"{root}/{split}: no images")
         self.preset, self.classes, self.augment, self.seed = preset, classes, augment, seed
         self.box = box
+        self.edge_cut = edge_cut
         if preset.roi and box is None and any(f.roi_box is None for f in self.frames):
             raise DatasetError(f"{root}: the roi preset needs each dataset's dataset.json (its placement region)")
         self.epoch = 0
@@ -281,6 +294,10 @@ class PoseDataset:
         if bgr is None:
             raise DatasetError(f"cannot read {f.rgb_path}")
         rng = np.random.default_rng([self.seed, self.epoch, i]) if self.augment else None
+        edge = None
+        if rng is not None and self.edge_cut and rng.random() < self.edge_cut:
+            edge = edge_cut(bgr.shape[:2], rng)
+            bgr = fill_outside(bgr, edge)
         box = (self.box or f.roi_box) if self.preset.roi else None
         warp = warp_for(f.K, f.T_cam_table, bgr.shape[:2], self.preset, box, rng)
         img = cv2.cvtColor(warp.image(bgr, self.preset.input_hw), cv2.COLOR_BGR2RGB)
@@ -288,22 +305,33 @@ class PoseDataset:
             img = colour_augment(img, rng)
         K2 = warp.K(f.K)
         H, W = self.preset.input_hw
-        cls, Rs, ts, boxes = [], [], [], []
+        view = np.array([[0, 0], [W, 0], [W, H], [0, H]], np.float32)
+        if edge is not None:  # the input's rectangle and the moved edge, as the network sees them
+            x0, y0, x1, y1 = edge
+            corners = np.array([[x0, y0, 1], [x1, y0, 1], [x1, y1, 1], [x0, y1, 1]], float) @ warp.matrix.T
+            _, view = cv2.intersectConvexConvex(view, corners[:, :2].astype(np.float32))
+        cls, Rs, ts, boxes, ignore = [], [], [], [], []
         for inst in f.instances:
             if inst.visible < MIN_VISIBLE:
                 continue
             R, t = warp.pose(inst.R, inst.t)
             if t[2] <= 0.05:
                 continue
-            x0, y0, x1, y1 = hull_box(self.classes.names[inst.cls], np.r_[np.c_[R, t], [[0, 0, 0, 1]]], K2)
+            T2 = np.r_[np.c_[R, t], [[0, 0, 0, 1]]]
+            name = self.classes.names[inst.cls]
+            x0, y0, x1, y1 = hull_box(name, T2, K2)
+            seen = _box_in_view(name, T2, K2, (W, H)) if edge is None else _box_in_polygon(name, T2, K2, view)
+            if seen is None:
+                continue
             cx, cy = (K2[0, 0] * t[0] / t[2] + K2[0, 2], K2[1, 1] * t[1] / t[2] + K2[1, 2])
-            clipped = (min(x1, W) - max(x0, 0)) * (min(y1, H) - max(y0, 0))
-            if not (0 <= cx < W and 0 <= cy < H) or clipped < 0.5 * (x1 - x0) * (y1 - y0):
+            area = (seen[2] - seen[0]) * (seen[3] - seen[1])
+            if not (0 <= cx < W and 0 <= cy < H) or area < MIN_BOX_IN_VIEW * (x1 - x0) * (y1 - y0):
+                ignore.append(seen)
                 continue
             cls.append(inst.cls)
             Rs.append(R)
             ts.append(t)
-            boxes.append([max(x0, 0), max(y0, 0), min(x1, W), min(y1, H)])
+            boxes.append(seen)
         return {
             "image": to_tensor_layout(img),
             "K": K2.astype(np.float32),
@@ -311,11 +339,51 @@ class PoseDataset:
             "R": np.asarray(Rs, np.float32).reshape(-1, 3, 3),
             "t": np.asarray(ts, np.float32).reshape(-1, 3),
             "boxes": np.asarray(boxes, np.float32).reshape(-1, 4),
+            "ignore": np.asarray(ignore, np.float32).reshape(-1, 4),
             "index": i,
         }
 
     def __getitem__(self, i: int) -> dict:
         return self.sample(i)
+
+
+def edge_cut(hw: tuple[int, int], rng: np.random.Generator) -> tuple[int, int, int, int]:
+    """The image's rectangle (x0, y0, x1, y1 px) with one or two of its borders, drawn at random, moved
+    in by EDGE_CUT_RANGE of its size: where a camera aimed a little elsewhere would have stopped."""
+    h, w = hw
+    rect = [0, 0, w, h]
+    for side in rng.choice(4, size=int(rng.integers(1, 3)), replace=False):
+        cut = rng.uniform(*EDGE_CUT_RANGE) * (w if side % 2 == 0 else h)
+        rect[side] = int(round(rect[side] + cut)) if side < 2 else int(round(rect[side] - cut))
+    return tuple(rect)
+
+
+def fill_outside(bgr: np.ndarray, rect: tuple[int, int, int, int]) -> np.ndarray:
+    """`bgr` with everything outside `rect` filled as the warp fills what lies beyond the image."""
+    x0, y0, x1, y1 = rect
+    out = np.empty_like(bgr)
+    out[:] = GREY
+    out[y0:y1, x0:x1] = bgr[y0:y1, x0:x1]
+    return out
+
+
+def _box_in_view(name: str, T: np.ndarray, K: np.ndarray, wh: tuple[int, int]) -> list[float] | None:
+    """The full box of the model at T clipped to the input (0, 0, W, H); None where nothing is left."""
+    x0, y0, x1, y1 = hull_box(name, T, K)
+    W, H = wh
+    box = [max(x0, 0.0), max(y0, 0.0), min(x1, W), min(y1, H)]
+    return box if box[2] > box[0] and box[3] > box[1] else None
+
+
+def _box_in_polygon(name: str, T: np.ndarray, K: np.ndarray, polygon: np.ndarray) -> list[float] | None:
+    """The box of what of the model's silhouette hull lies inside a convex `polygon` (input px)."""
+    px = project(K, T, hull_vertices(name)).astype(np.float32)
+    hull = cv2.convexHull(px)[:, 0]
+    area, inside = cv2.intersectConvexConvex(hull, polygon)
+    if area <= 0 or inside is None:
+        return None
+    inside = inside.reshape(-1, 2)
+    return [float(v) for v in (*inside.min(0), *inside.max(0))]
 
 
 def collate(samples: list[dict]) -> dict:
@@ -330,6 +398,7 @@ def collate(samples: list[dict]) -> dict:
         "R": torch.zeros(B, n, 3, 3),
         "t": torch.zeros(B, n, 3),
         "boxes": torch.zeros(B, n, 4),
+        "ignore": [torch.from_numpy(s.get("ignore", np.zeros((0, 4), np.float32))) for s in samples],
         "index": torch.tensor([s["index"] for s in samples]),
     }
     for b, s in enumerate(samples):

@@ -44,6 +44,7 @@ class TrainConfig:
     save_every_s: float = 300.0
     time_budget_s: float | None = None  # stop (resumably) after this much training time
     init: str | None = None  # start from this checkpoint's weights (fresh optimiser): training goes on
+    edge_cut: float = 0.0  # chance a training image has borders moved in (data.EDGE_CUT_RANGE): more cut parts
 
 
 def _device() -> torch.device:
@@ -142,7 +143,7 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
     torch.manual_seed(cfg.seed)
     dev = _device()
     # each frame is cropped to its own dataset's region (PoseDataset without a box)
-    train_set = PoseDataset(roots, "train", preset, classes, augment=True, seed=cfg.seed)
+    train_set = PoseDataset(roots, "train", preset, classes, augment=True, seed=cfg.seed, edge_cut=cfg.edge_cut)
     val_set = PoseDataset(roots, "val", preset, classes, augment=False, seed=cfg.seed)
     if cfg.val_images and len(val_set) > cfg.val_images:
         keep = np.random.default_rng(cfg.seed).choice(len(val_set), cfg.val_images, replace=False)
@@ -162,8 +163,9 @@ def train(cfg: TrainConfig, out: Path, log=print) -> dict:
         ckpt = torch.load(last, map_location=dev, weights_only=True)
         # what may change between sittings: the time budget, the loader's workers, and the number of
         # epochs (a finished run given more goes on with its optimiser and schedule where they were)
+        # (a run saved before a setting existed had that setting's default)
         free = {"time_budget_s": None, "workers": None, "epochs": None}
-        if ckpt["config"]["train"] | free != asdict(cfg) | free:
+        if asdict(TrainConfig(**ckpt["config"]["train"])) | free != asdict(cfg) | free:
             raise ValueError(f"{out} holds a run with other settings; use a new --out or the same arguments")
         model.load_state_dict(ckpt["model"])
         opt.load_state_dict(ckpt["optimizer"])

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from pathlib import Path
 
@@ -310,6 +310,8 @@ class PoseDataset:
             x0, y0, x1, y1 = edge
             corners = np.array([[x0, y0, 1], [x1, y0, 1], [x1, y1, 1], [x0, y1, 1]], float) @ warp.matrix.T
             _, view = cv2.intersectConvexConvex(view, corners[:, :2].astype(np.float32))
+        if view is None:  # what is left of the image lies outside the crop: no part in view
+            f = replace(f, instances=[])
         cls, Rs, ts, boxes, ignore = [], [], [], [], []
         for inst in f.instances:
             if inst.visible < MIN_VISIBLE:

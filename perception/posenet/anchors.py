@@ -54,20 +54,25 @@ def box_iou(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return inter / (area_a[:, None] + area_b[None, :] - inter).clamp(min=1e-9)
 
 
-def match(anchors: torch.Tensor, gt_boxes: torch.Tensor) -> torch.Tensor:
+def match(anchors: torch.Tensor, gt_boxes: torch.Tensor, ignored: torch.Tensor | None = None) -> torch.Tensor:
     """Per anchor: the index of its object (>= 0), -1 for background, -2 to ignore.
 
     IoU >= 0.5 is positive and < 0.4 background; each object also keeps its best anchor, so a small
-    button below every anchor's IoU threshold still trains.
+    button below every anchor's IoU threshold still trains. `ignored`: boxes of parts in view but not
+    asked for (cut too far by the image's edge); a background anchor over one (IoU >= 0.4) is ignored
+    instead, so the network is not taught that the part is not there.
     """
     n = anchors.shape[0]
-    if gt_boxes.shape[0] == 0:
-        return torch.full((n,), -1, dtype=torch.long)
-    ious = box_iou(anchors, gt_boxes)  # (N, G)
-    best, idx = ious.max(1)
-    out = torch.where(best >= POSITIVE_IOU, idx, torch.where(best < NEGATIVE_IOU, -1, -2))
-    forced = ious.argmax(0)  # best anchor per object
-    out[forced] = torch.arange(gt_boxes.shape[0])
+    out = torch.full((n,), -1, dtype=torch.long, device=anchors.device)
+    if gt_boxes.shape[0]:
+        ious = box_iou(anchors, gt_boxes)  # (N, G)
+        best, idx = ious.max(1)
+        out = torch.where(best >= POSITIVE_IOU, idx, torch.where(best < NEGATIVE_IOU, -1, -2))
+        forced = ious.argmax(0)  # best anchor per object
+        out[forced] = torch.arange(gt_boxes.shape[0], device=anchors.device)
+    if ignored is not None and len(ignored):
+        near = box_iou(anchors, ignored.to(anchors.device)).max(1).values >= NEGATIVE_IOU
+        out[near & (out == -1)] = -2
     return out
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
@@ -34,7 +34,8 @@ MIN_BOX_IN_VIEW = 0.5
 # of its box in the image is missed 13 times as often as one wholly in it, session 20), and the
 # generator cuts few. With this chance a training image has one or two of its borders moved in by 5
 # to 25 % of its size and filled as the warp pads outside the image, so the network meets many more
-# cut parts, drawn exactly as the real edge draws them
+# cut parts, drawn exactly as the real edge draws them (two epochs at 0.4 gained nothing measurable on
+# fresh near sets: EXPERIMENTS.md, session 20)
 EDGE_CUT_RANGE = (0.05, 0.25)
 # The scale augmentation moves only the object's centre in depth (t_z / s), a rigid stand-in for the
 # image zoom: a point dz off the centre's depth and u pixels off the principal point lands off by about
@@ -310,19 +311,18 @@ class PoseDataset:
             x0, y0, x1, y1 = edge
             corners = np.array([[x0, y0, 1], [x1, y0, 1], [x1, y1, 1], [x0, y1, 1]], float) @ warp.matrix.T
             _, view = cv2.intersectConvexConvex(view, corners[:, :2].astype(np.float32))
-        if view is None:  # what is left of the image lies outside the crop: no part in view
-            f = replace(f, instances=[])
+        # where what is left of the image lies outside the crop, no part is in view
+        instances = f.instances if view is not None else []
         cls, Rs, ts, boxes, ignore = [], [], [], [], []
-        for inst in f.instances:
+        for inst in instances:
             if inst.visible < MIN_VISIBLE:
                 continue
             R, t = warp.pose(inst.R, inst.t)
             if t[2] <= 0.05:
                 continue
-            T2 = np.r_[np.c_[R, t], [[0, 0, 0, 1]]]
-            name = self.classes.names[inst.cls]
-            x0, y0, x1, y1 = hull_box(name, T2, K2)
-            seen = _box_in_view(name, T2, K2, (W, H)) if edge is None else _box_in_polygon(name, T2, K2, view)
+            px = project(K2, np.r_[np.c_[R, t], [[0, 0, 0, 1]]], hull_vertices(self.classes.names[inst.cls]))
+            x0, y0, x1, y1 = full = np.r_[px.min(0), px.max(0)]  # as `hull_box`
+            seen = _box_in_view(full, (W, H)) if edge is None else _box_in_polygon(px, view)
             if seen is None:
                 continue
             cx, cy = (K2[0, 0] * t[0] / t[2] + K2[0, 2], K2[1, 1] * t[1] / t[2] + K2[1, 2])
@@ -369,18 +369,18 @@ def fill_outside(bgr: np.ndarray, rect: tuple[int, int, int, int]) -> np.ndarray
     return out
 
 
-def _box_in_view(name: str, T: np.ndarray, K: np.ndarray, wh: tuple[int, int]) -> list[float] | None:
-    """The full box of the model at T clipped to the input (0, 0, W, H); None where nothing is left."""
-    x0, y0, x1, y1 = hull_box(name, T, K)
+def _box_in_view(full: np.ndarray, wh: tuple[int, int]) -> list[float] | None:
+    """A full box (x0, y0, x1, y1) clipped to the input (0, 0, W, H); None where nothing is left."""
+    x0, y0, x1, y1 = full
     W, H = wh
     box = [max(x0, 0.0), max(y0, 0.0), min(x1, W), min(y1, H)]
     return box if box[2] > box[0] and box[3] > box[1] else None
 
 
-def _box_in_polygon(name: str, T: np.ndarray, K: np.ndarray, polygon: np.ndarray) -> list[float] | None:
-    """The box of what of the model's silhouette hull lies inside a convex `polygon` (input px)."""
-    px = project(K, T, hull_vertices(name)).astype(np.float32)
-    hull = cv2.convexHull(px)[:, 0]
+def _box_in_polygon(px: np.ndarray, polygon: np.ndarray) -> list[float] | None:
+    """The box of what of a silhouette hull (its projected vertices `px`, input px) lies inside a
+    convex `polygon`; None where nothing does."""
+    hull = cv2.convexHull(px.astype(np.float32))[:, 0]
     area, inside = cv2.intersectConvexConvex(hull, polygon)
     if area <= 0 or inside is None:
         return None
@@ -400,7 +400,7 @@ def collate(samples: list[dict]) -> dict:
         "R": torch.zeros(B, n, 3, 3),
         "t": torch.zeros(B, n, 3),
         "boxes": torch.zeros(B, n, 4),
-        "ignore": [torch.from_numpy(s.get("ignore", np.zeros((0, 4), np.float32))) for s in samples],
+        "ignore": [torch.from_numpy(s["ignore"]) for s in samples],
         "index": torch.tensor([s["index"] for s in samples]),
     }
     for b, s in enumerate(samples):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from perception.posenet.anchors import NEGATIVE_IOU, box_iou, encode, match
+from perception.posenet.anchors import encode, match
 
 ALPHA, GAMMA = 0.25, 1.5
 TRANSFORMATION_WEIGHT = 0.02
@@ -69,12 +69,8 @@ def posenet_loss(out: dict, batch: dict, anchors, strides, points: torch.Tensor,
     for b in range(B):
         g = batch["cls"][b] >= 0
         gcls, gbox = batch["cls"][b][g], batch["boxes"][b][g]
-        m = match(anchors, gbox)
+        m = match(anchors, gbox, batch["ignore"][b] if "ignore" in batch else None)
         valid[b] = m != -2
-        ignore = batch.get("ignore")
-        if ignore is not None and len(ignore[b]):  # parts too cut to ask for, not background either
-            near = box_iou(anchors, ignore[b].to(anchors.device)).max(1).values >= NEGATIVE_IOU
-            valid[b] = valid[b] & ~(near & (m == -1)).to(valid.device)
         pos = (m >= 0).nonzero()[:, 0]
         if len(pos) == 0:
             continue

@@ -213,24 +213,53 @@ def prior_poses(
     edge-aligned too, past the boards that hide part of it (`EdgeAligner.occlude`); with the
     network's `boxes`, a button whose other size class fits the image
     better takes that name (`_by_size`). With the `inventory` (the objects the cell holds, one of each) two
-    boards read as one while the other is not seen are told apart (`_one_of_each`). Returns (labels,
+    boards read as one while the other is not seen are told apart (`_one_of_each`), and a second
+    strong safety reading apart from the first is a look-alike (`_one_large_button`). Returns (labels,
     poses): the labels with each board's as its edges read it."""
     out, labels = list(poses), list(labels)
     boards, seen = _place_boards(labels, scores, poses, out, T_table_cam, calibration, skip, aligner, inventory)
     # a board the cell holds that the image did not show (beyond its edge, or missed by the network)
     unseen = tuple(b for b in BOARDS if b in inventory and b not in seen) if inventory is not None else ()
+
+    def place(name: str, i: int) -> np.ndarray | None:
+        box = None if boxes is None else boxes[i]
+        return _place(name, poses[i], T_table_cam, calibration, boards, aligner, box, unseen)
+
     for i, label in enumerate(labels):
         if label in BOARDS or _spec(label) is None or i in skip:
             continue
-        box = None if boxes is None else boxes[i]
-
-        def place(name: str, i: int = i, box=box) -> np.ndarray | None:
-            return _place(name, poses[i], T_table_cam, calibration, boards, aligner, box, unseen)
-
-        out[i] = place(label)
-        if aligner is not None and box is not None and out[i] is not None:
-            labels[i], out[i] = _by_size(aligner, label, out[i], box, place)
+        out[i] = place(label, i)
+        if aligner is not None and boxes is not None and out[i] is not None:
+            labels[i], out[i] = _by_size(aligner, label, out[i], boxes[i], lambda name, i=i: place(name, i))
+    if inventory is not None:
+        _one_large_button(labels, scores, out, skip, inventory, place)
     return labels, out
+
+
+# the nearest two different standing buttons' centres can be: their heads' radii added
+LARGE_APART = BUTTONS["safety_button"].head.radius + BUTTONS[LOOK_ALIKES[0]].head.radius
+
+
+def _one_large_button(labels: list, scores: list, out: list, skip: tuple, inventory, place) -> None:
+    """The cell holds one safety button: a second strong safety reading apart from a stronger one
+    (centres more than LARGE_APART) is a look-alike, placed as `unknown_button` for its face to name.
+    A red button cut by the image's edge shows a red disc and a dark base as a safety button does, and
+    `_by_size` cannot weigh a cut part; the network named it a safety button at 0.36-0.78 while the
+    real one read 0.94-1.00 elsewhere (5 of 42 acting misses, first 800 training images of the near
+    development set). Held parts (`skip`) take no part. In place."""
+    name = "safety_button"
+    if name not in inventory:
+        return
+    strong = sorted(
+        (i for i, lb in enumerate(labels) if lb == name and scores[i] >= ACTING_SCORE and out[i] is not None),
+        key=lambda i: -scores[i],
+    )
+    strong = [i for i in strong if i not in skip]
+    for i in strong[1:]:
+        if _apart(out[i], out[strong[0]], LARGE_APART):
+            pose = place(UNKNOWN_BUTTON, i)
+            if pose is not None:
+                labels[i], out[i] = UNKNOWN_BUTTON, pose
 
 
 def _place_boards(labels, scores, poses, out, T_table_cam, calibration, skip, aligner, inventory):

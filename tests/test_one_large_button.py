@@ -1,0 +1,65 @@
+"""The cell holds one safety button: a second strong safety reading apart from a stronger one is a
+look-alike (a red button cut by the image's edge reads as a safety button, and no size test can weigh a
+cut part), placed as `unknown_button` where it stands, for its face to name. A second reading over the
+same safety button, a held one, or one without the inventory is left as it was."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.scene import Placement
+from domains import pose as P
+from domains.buttons.catalogue import UNKNOWN_BUTTON
+from perception.posenet.plugin import prior_poses
+from perception.refine import EdgeAligner
+from tests.views import table_view
+
+PLACED = (
+    Placement("red_button", (0.40, 0.10), 0.3, "upright"),
+    Placement("safety_button", (0.46, -0.10), -0.5, "upright"),
+)
+INVENTORY = ("board2", "board3", "red_button", "arrow_button", "safety_button")
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return table_view(PLACED)
+
+
+def _read(truth: np.ndarray) -> np.ndarray:
+    """The network's pose: a mm or two off and a few degrees tilted (table frame)."""
+    return P.make((0.001, -0.001, 0.002)) @ truth @ P.make(rotation=P.rot_x(np.radians(4)))
+
+
+def _prior(scene, poses, scores, inventory=INVENTORY, skip=()):
+    image, K, T_cam_table, _ = scene
+    aligner = EdgeAligner(image, K, T_cam_table)
+    labels = ["safety_button"] * len(poses)
+    return prior_poses(labels, scores, poses, np.linalg.inv(T_cam_table), None, skip, aligner, None, inventory)
+
+
+def test_a_second_safety_reading_apart_is_the_look_alike_where_it_stands(scene):
+    truth = scene[3]
+    labels, poses = _prior(scene, [_read(truth["safety_button"]), _read(truth["red_button"])], [0.95, 0.6])
+    assert labels == ["safety_button", UNKNOWN_BUTTON]
+    for pose, name in zip(poses, ("safety_button", "red_button"), strict=True):
+        shift, _ = P.error(pose, truth[name])
+        assert shift < 0.002, (name, shift)
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["no inventory", "same button twice", "the stronger one held"],
+)
+def test_a_second_safety_reading_is_left_where_the_rule_does_not_hold(scene, case):
+    truth = scene[3]
+    safety, red = _read(truth["safety_button"]), _read(truth["red_button"])
+    twice = P.make((0.008, 0.004, 0.0)) @ safety  # 9 mm off the first: the same head read again
+    args = {
+        "no inventory": ([safety, red], [0.95, 0.6], None, ()),
+        "same button twice": ([safety, twice], [0.95, 0.6], INVENTORY, ()),
+        "the stronger one held": ([safety, red], [0.95, 0.6], INVENTORY, (0,)),
+    }[case]
+    labels, _ = _prior(scene, args[0], args[1], args[2], args[3])
+    assert labels == ["safety_button", "safety_button"]

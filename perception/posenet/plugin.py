@@ -243,18 +243,15 @@ LARGE_APART = BUTTONS["safety_button"].head.radius + BUTTONS[LOOK_ALIKES[0]].hea
 def _one_large_button(labels: list, scores: list, out: list, skip: tuple, inventory, place) -> None:
     """The cell holds one safety button: a second strong safety reading apart from a stronger one
     (centres more than LARGE_APART) is a look-alike, placed as `unknown_button` for its face to name.
-    A red button cut by the image's edge shows a red disc and a dark base as a safety button does, and
-    `_by_size` cannot weigh a cut part; the network named it a safety button at 0.36-0.78 while the
+    A red button cut by the image's edge shows a red head as a safety button does, and `_by_size`
+    cannot weigh a cut part; the network named it a safety button at 0.36-0.78 while the
     real one read 0.94-1.00 elsewhere (5 of 42 acting misses, first 800 training images of the near
     development set). Held parts (`skip`) take no part. In place."""
     name = "safety_button"
     if name not in inventory:
         return
-    strong = sorted(
-        (i for i, lb in enumerate(labels) if lb == name and scores[i] >= ACTING_SCORE and out[i] is not None),
-        key=lambda i: -scores[i],
-    )
-    strong = [i for i in strong if i not in skip]
+    kept = [i for i, lb in enumerate(labels) if lb == name and i not in skip and out[i] is not None]
+    strong = sorted((i for i in kept if scores[i] >= ACTING_SCORE), key=lambda i: -scores[i])
     for i in strong[1:]:
         if _apart(out[i], out[strong[0]], LARGE_APART):
             pose = place(UNKNOWN_BUTTON, i)
@@ -476,8 +473,8 @@ def _best_fitting(labels: list, scores: list, poses: list, fitted: dict, aligner
 
 
 def _apart(pose: np.ndarray, other: np.ndarray, distance: float = 0.05) -> bool:
-    """Whether a second board read with one name lies apart from the first (centres more than
-    `distance` apart): not the same board seen twice but another one, which only its edges can name."""
+    """Whether a second part read with one name lies apart from the first (centres more than
+    `distance` apart): not the same part seen twice but another one, which something else must name."""
     return bool(np.linalg.norm(pose[:3, 3] - other[:3, 3]) > distance)
 
 

@@ -69,7 +69,7 @@ def posenet_loss(out: dict, batch: dict, anchors, strides, points: torch.Tensor,
     for b in range(B):
         g = batch["cls"][b] >= 0
         gcls, gbox = batch["cls"][b][g], batch["boxes"][b][g]
-        m = match(anchors, gbox, batch["ignore"][b] if "ignore" in batch else None)
+        m = match(anchors, gbox, batch["ignore"][b])
         valid[b] = m != -2
         pos = (m >= 0).nonzero()[:, 0]
         if len(pos) == 0:

@@ -539,6 +539,11 @@ class EdgeAligner:
         unsearched: how well a placed or tried hypothesis already fits, as `fit` scores it."""
         return self.in_frame_cost(body_outline(_body(label), pose, self.camera), pose)
 
+    def head_cost(self, label: str, pose: np.ndarray) -> float:
+        """Mean edge distance (px) of a standing button's head outline at `pose` (table frame),
+        unsearched, as `button` and `head_fit` score it."""
+        return self.in_frame_cost(_button_points(_body(label), pose, self.camera), pose)
+
     def board_cost(self, label: str, pose: np.ndarray) -> float:
         """Mean edge distance (px) of board `label`'s outline at `pose` (table frame), as it is searched."""
         return self.in_frame_cost(_board_points(label, pose, self.camera), pose)

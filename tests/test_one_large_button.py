@@ -1,7 +1,8 @@
 """The cell holds one safety button: a second strong safety reading apart from a stronger one is a
 look-alike (a red button cut by the image's edge reads as a safety button, and no size test can weigh a
 cut part), placed as `unknown_button` where it stands, for its face to name. A second reading over the
-same safety button, a held one, or one without the inventory is left as it was."""
+same safety button, a held one, or one without the inventory keeps its name; of two readings of the one
+head, the stronger takes the pose that fits the image better."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 from app.scene import Placement
 from domains import pose as P
 from domains.buttons.catalogue import UNKNOWN_BUTTON
-from perception.posenet.plugin import prior_poses
+from perception.posenet.plugin import _one_large_button, prior_poses
 from perception.refine import EdgeAligner
 from tests.views import table_view
 
@@ -63,3 +64,31 @@ def test_a_second_safety_reading_is_left_where_the_rule_does_not_hold(scene, cas
     }[case]
     labels, _ = _prior(scene, args[0], args[1], args[2], args[3])
     assert labels == ["safety_button", "safety_button"]
+
+
+def _same_head(scene, off_m: float):
+    """Two placed readings of the one safety head (table frame): the stronger `off_m` along x from the
+    truth, the weaker on it; through the rule alone, as `prior_poses` calls it after placing them."""
+    image, K, T_cam_table, truth = scene
+    aligner = EdgeAligner(image, K, T_cam_table)
+    labels, scores = ["safety_button", "safety_button"], [0.93, 0.89]
+    out = [P.make((off_m, 0.0, 0.0)) @ truth["safety_button"], truth["safety_button"].copy()]
+
+    def place(name, i):
+        raise AssertionError("a reading of the same head was renamed")
+
+    _one_large_button(labels, scores, out, (), INVENTORY, place, aligner)
+    return labels, out, truth["safety_button"]
+
+
+def test_of_two_readings_of_the_one_head_the_stronger_takes_the_pose_that_fits(scene):
+    labels, out, truth = _same_head(scene, 0.006)  # 6 mm off: past the 4.6 mm ADD-S bar
+    assert labels == ["safety_button", "safety_button"]
+    assert P.error(out[0], truth)[0] < 1e-6  # the strongest now holds the truth's pose
+    assert P.error(out[1], truth)[0] > 0.005
+
+
+def test_readings_of_the_one_head_that_fit_alike_keep_their_poses(scene):
+    labels, out, truth = _same_head(scene, 0.0003)  # 0.3 mm: neither fits better by the margin
+    assert P.error(out[0], truth)[0] > 0.0002
+    assert P.error(out[1], truth)[0] < 1e-6

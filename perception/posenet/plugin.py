@@ -66,6 +66,7 @@ SIZE_MARGIN_PX = 1.0
 SIZE_TRY_PX = 1.0  # the other size is placed in full only where, unsearched, it comes this close
 # px by which a lower-scored board of one name must fit its edges better to stand for it (`_best_fitting`)
 BOARD_PICK_MARGIN_PX = 1.0
+SAME_HEAD_MARGIN_PX = 1.0  # px by which another reading of the one safety head must fit better (`_one_large_button`)
 SEATED_HEIGHT_MARGIN_PX = 0.1  # px by which a button's head must fit better at a slot's height (`_in_unseen_board`)
 MARKER_ID, MARKER_SIZE = 0, 0.06
 STANDING = ("upright", "seated", "on_board")  # the resting hypotheses of a button standing on its foot
@@ -213,9 +214,10 @@ def prior_poses(
     edge-aligned too, past the boards that hide part of it (`EdgeAligner.occlude`); with the
     network's `boxes`, a button whose other size class fits the image
     better takes that name (`_by_size`). With the `inventory` (the objects the cell holds, one of each) two
-    boards read as one while the other is not seen are told apart (`_one_of_each`), and a second
-    strong safety reading apart from the first is a look-alike (`_one_large_button`). Returns (labels,
-    poses): the labels with each board's as its edges read it."""
+    boards read as one while the other is not seen are told apart (`_one_of_each`), a second
+    strong safety reading apart from the first is a look-alike, and of readings of the one safety
+    head the strongest takes the pose that fits best (`_one_large_button`). Returns (labels, poses):
+    the labels with each board's as its edges read it."""
     out, labels = list(poses), list(labels)
     boards, seen = _place_boards(labels, scores, poses, out, T_table_cam, calibration, skip, aligner, inventory)
     # a board the cell holds that the image did not show (beyond its edge, or missed by the network)
@@ -232,7 +234,7 @@ def prior_poses(
         if aligner is not None and boxes is not None and out[i] is not None:
             labels[i], out[i] = _by_size(aligner, label, out[i], boxes[i], lambda name, i=i: place(name, i))
     if inventory is not None:
-        _one_large_button(labels, scores, out, skip, inventory, place)
+        _one_large_button(labels, scores, out, skip, inventory, place, aligner)
     return labels, out
 
 
@@ -240,23 +242,49 @@ def prior_poses(
 LARGE_APART = BUTTONS["safety_button"].head.radius + BUTTONS[LOOK_ALIKES[0]].head.radius
 
 
-def _one_large_button(labels: list, scores: list, out: list, skip: tuple, inventory, place) -> None:
-    """The cell holds one safety button: a second strong safety reading apart from a stronger one
-    (centres more than LARGE_APART) is a look-alike, placed as `unknown_button` for its face to name.
-    A red button cut by the image's edge shows a red head as a safety button does, and `_by_size`
-    cannot weigh a cut part; the network named it a safety button at 0.36-0.78 while the
-    real one read 0.94-1.00 elsewhere (5 of 42 acting misses, first 800 training images of the near
-    development set). Held parts (`skip`) take no part. In place."""
+def _one_large_button(labels: list, scores: list, out: list, skip: tuple, inventory, place, aligner=None) -> None:
+    """The cell holds one safety button, so its strong safety readings (ACTING_SCORE or more; held
+    parts, `skip`, take no part) are one button or look-alikes:
+    - a reading apart from the strongest (centres more than LARGE_APART) is a look-alike, placed as
+      `unknown_button` for its face to name. A red button cut by the image's edge shows a red head as
+      a safety button does, and `_by_size` cannot weigh a cut part; the network named it a safety
+      button at 0.36-0.78 while the real one read 0.94-1.00 elsewhere (5 of 42 acting misses, first
+      800 training images of the near development set);
+    - readings within LARGE_APART of it are that one head read again, and the strongest (the one
+      the scene takes) holds the pose that fits the image best (`_fit_px`), where one fits better by
+      SAME_HEAD_MARGIN_PX; the poses trade places. Two readings 14 mm apart, one seated in its slot
+      at 0.38 px, the stronger on the table beside it at 2.3 px and 6 mm off (the same 800 images: one
+      of 37 such images; in the other 36 the strongest already fitted best, or within 0.05 px).
+    In place."""
     name = "safety_button"
     if name not in inventory:
         return
     kept = [i for i, lb in enumerate(labels) if lb == name and i not in skip and out[i] is not None]
     strong = sorted((i for i in kept if scores[i] >= ACTING_SCORE), key=lambda i: -scores[i])
-    for i in strong[1:]:
-        if _apart(out[i], out[strong[0]], LARGE_APART):
-            pose = place(UNKNOWN_BUTTON, i)
-            if pose is not None:
-                labels[i], out[i] = UNKNOWN_BUTTON, pose
+    if not strong:
+        return
+    top = strong[0]
+    apart = [i for i in strong[1:] if _apart(out[i], out[top], LARGE_APART)]
+    same = [i for i in strong if i not in apart]
+    if aligner is not None and len(same) > 1:
+        standing = all(out[i][2, 2] >= 0.99 for i in same)
+        cost = {i: _fit_px(aligner, name, out[i], standing) for i in same}
+        best = min(same, key=cost.get)
+        if cost[best] < cost[top] - SAME_HEAD_MARGIN_PX:
+            out[top], out[best] = out[best], out[top]
+            aligner.log.append({"label": name, "same_head_px": [round(cost[top], 3), round(cost[best], 3)]})
+    for i in apart:
+        pose = place(UNKNOWN_BUTTON, i)
+        if pose is not None:
+            labels[i], out[i] = UNKNOWN_BUTTON, pose
+
+
+def _fit_px(aligner, label: str, pose: np.ndarray, standing: bool) -> float:
+    """How well a placed button fits the image: its head outline's mean edge distance (px) where every
+    pose weighed stands (what `EdgeAligner.button` aligns a standing one on: on the same 800 images,
+    1.9 px between the two readings of the one head, against 0.9 px for the whole body's outline),
+    else its whole body's, which every resting pose has."""
+    return aligner.head_cost(label, pose) if standing else aligner.body_cost(label, pose)
 
 
 def _place_boards(labels, scores, poses, out, T_table_cam, calibration, skip, aligner, inventory):

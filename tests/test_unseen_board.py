@@ -65,3 +65,26 @@ def test_the_slot_height_is_the_unseen_boards_own(scene, monkeypatch):
     assert error > 4.0, aligner.log
     error, aligner = _placed(scene, "red_button", INVENTORY)  # board2's own height among them
     assert error < 1.5, aligner.log
+
+
+@pytest.mark.parametrize("score, seated", [(0.05, False), (0.2, True)])
+def test_a_board_read_below_the_recall_floor_seats_no_button(scene, score, seated):
+    """The evaluation ranks readings down to 0.05, the plugin's network stops at the recall floor: a
+    board read under it seats nothing, as the plugin never sees it. A phantom board2 with a slot under
+    the standing arrow button seats it 6 mm too high at 0.2, and leaves it on the table at 0.05."""
+    from domains.buttons.catalogue import BOARDS
+    from perception.posenet.plugin import RECALL_FLOOR
+
+    assert score < RECALL_FLOOR <= 0.2 or seated
+    image, K, T_cam_table, truth = scene
+    arrow = truth["arrow_button"]
+    slot = BOARDS["board2"].slot_offsets()["board2_slot1"]
+    under = P.make((arrow[0, 3], arrow[1, 3], 0.0)) @ np.linalg.inv(P.make((slot[0, 3], slot[1, 3], 0.0)))
+    phantom = under @ P.make((0.0, 0.0, BOARDS["board2"].size[2] / 2))
+    seen = P.make((0.001, -0.001, 0.0)) @ arrow
+    # no edge alignment: the phantom's own fit would slide it off the arrow (it has no edges there)
+    _, out = prior_poses(["board2", "arrow_button"], [score, 0.9], [phantom, seen], np.linalg.inv(T_cam_table))
+    height_mm = (out[1][2, 3] - arrow[2, 3]) * 1000
+    assert (height_mm > 4.0) == seated, height_mm
+    if not seated:
+        assert error_mm(out[1], arrow, "arrow_button") < 2.0

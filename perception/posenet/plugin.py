@@ -248,9 +248,10 @@ def _one_large_button(labels: list, scores: list, out: list, skip: tuple, invent
     parts, `skip`, take no part) are one button or look-alikes:
     - a reading apart from the strongest (centres more than LARGE_APART) is a look-alike, placed as
       `unknown_button` for its face to name. A red button cut by the image's edge shows a red head as
-      a safety button does, and `_by_size` cannot weigh a cut part; the network named it a safety
-      button at 0.36-0.78 while the real one read 0.94-1.00 elsewhere (5 of 42 acting misses, first
-      800 training images of the near development set);
+      a safety button does, and `_by_size` renames a cut part only by a wide margin; the network
+      named it a safety button at 0.36-0.78 while the real one read 0.94-1.00 elsewhere (5 of 42
+      acting misses, first 800 training images of the near development set, before `_by_size`
+      weighed cut parts at all);
     - readings within LARGE_APART of it are that one head read again, and the strongest (the one
       the scene takes) holds the pose that fits the image best (`_fit_px`), where one fits better by
       SAME_HEAD_MARGIN_PX; the poses trade places. Two readings 14 mm apart, one seated in its slot
@@ -282,9 +283,9 @@ def _one_large_button(labels: list, scores: list, out: list, skip: tuple, invent
 
 def _fit_px(aligner, label: str, pose: np.ndarray, standing: bool) -> float:
     """How well a placed button fits the image: its head outline's mean edge distance (px) where every
-    pose weighed stands (what `EdgeAligner.button` aligns a standing one on: on the same 800 images,
-    1.9 px between the two readings of the one head, against 0.9 px for the whole body's outline),
-    else its whole body's, which every resting pose has."""
+    pose weighed stands (what `EdgeAligner.button` aligns a standing one on; it told the two readings
+    of development image 14/24 apart by 1.9 px, the whole body's outline by 0.9), else its whole
+    body's, which every resting pose has."""
     return aligner.head_cost(label, pose) if standing else aligner.body_cost(label, pose)
 
 

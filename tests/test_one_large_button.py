@@ -1,8 +1,8 @@
 """The cell holds one safety button: a second strong safety reading apart from a stronger one is a
-look-alike (a red button cut by the image's edge reads as a safety button, and no size test can weigh a
-cut part), placed as `unknown_button` where it stands, for its face to name. A second reading over the
-same safety button, a held one, or one without the inventory keeps its name; of two readings of the one
-head, the stronger takes the pose that fits the image better."""
+look-alike (a red button cut by the image's edge reads as a safety button, and the size test renames a
+cut part only by a wide margin), placed as `unknown_button` where it stands, for its face to name. A
+second reading over the same safety button, a held one, or one without the inventory keeps its name; of
+two readings of the one head, the stronger takes the pose that fits the image better."""
 
 from __future__ import annotations
 

@@ -8,7 +8,8 @@ import pytest
 
 from app.scene import CameraSpec, Placement
 from domains import pose as P
-from perception.posenet.plugin import prior_poses
+from domains.buttons.catalogue import BOARDS
+from perception.posenet.plugin import RECALL_FLOOR, prior_poses
 from perception.refine import EdgeAligner
 from tests.views import error_mm, table_view
 
@@ -72,10 +73,7 @@ def test_a_board_read_below_the_recall_floor_seats_no_button(scene, score, seate
     """The evaluation ranks readings down to 0.05, the plugin's network stops at the recall floor: a
     board read under it seats nothing, as the plugin never sees it. A phantom board2 with a slot under
     the standing arrow button seats it 6 mm too high at 0.2, and leaves it on the table at 0.05."""
-    from domains.buttons.catalogue import BOARDS
-    from perception.posenet.plugin import RECALL_FLOOR
-
-    assert score < RECALL_FLOOR <= 0.2 or seated
+    assert 0.05 < RECALL_FLOOR <= 0.2  # the two readings straddle the floor
     image, K, T_cam_table, truth = scene
     arrow = truth["arrow_button"]
     slot = BOARDS["board2"].slot_offsets()["board2_slot1"]

@@ -92,22 +92,35 @@ def machine() -> dict[str, Any]:
     }
 
 
-def train_arm(data: Path, run: Path, samples: int, epochs: int = 1, preset: str = "lite") -> dict:
-    """Train one arm of a same-compute comparison: `preset` (`lite`) from the pretrained start, Adam 1e-4,
-    patience 2, `epochs` epochs of `samples` samples each. Compute is counted in samples, not wall time,
-    so an arm trained beside another job has seen exactly as much as one trained alone. An arm already
-    trained with the same settings (`run/arm.json`) is kept; a killed one resumes."""
+def train_arm(
+    data: Path, run: Path, samples: int, epochs: int = 1, preset: str = "lite", init: Path | None = None
+) -> dict:
+    """Train one arm of a same-compute comparison: `preset` (`lite`) from the pretrained start, or from
+    the weights of `init` (a trained checkpoint: a fine-tune, where one epoch from ImageNet says how fast
+    a set teaches, not how well), Adam 1e-4, patience 2, `epochs` epochs of `samples` samples each.
+    Compute is counted in samples, not wall time, so an arm trained beside another job has seen exactly
+    as much as one trained alone. An arm already trained with the same settings (`run/arm.json`) is
+    kept; a killed one resumes."""
     from perception.posenet.train import TrainConfig, train
 
     settings = {"data": str(data), "samples": samples, "epochs": epochs}
     if preset != "lite":  # the arms of earlier runs, all `lite`, recorded no preset
         settings["preset"] = preset
+    if init is not None:  # likewise: the from-ImageNet arms recorded no start
+        settings["init"] = str(init)
     done = run / "arm.json"
     if (run / "model.pt").exists() and done.exists():
         kept = json.loads(done.read_text())
-        if {k: kept.get(k) for k in settings} == settings:
+        if {k: v for k, v in kept.items() if k != "train_minutes"} == settings:  # a key either lacks differs
             return kept
-    cfg = TrainConfig(data=str(data), preset=preset, patience=2, epochs=epochs, steps_per_epoch=samples // 8)
+    cfg = TrainConfig(
+        data=str(data),
+        preset=preset,
+        patience=2,
+        epochs=epochs,
+        steps_per_epoch=samples // 8,
+        init=None if init is None else str(init),
+    )
     result = train(cfg, run)
     settings["train_minutes"] = round(result["elapsed_s"] / 60, 1)
     write_json(done, settings)

@@ -2,12 +2,16 @@
 setups), one net each at the same compute, each scored on both test splits.
 
 Usage: python bench/near_far.py [--scenes 4000] [--capture 40] [--samples 3200] [--epochs 1]
-       [--images 200] [--runs runs/near_far] [--workers 2] [--resume]
+       [--images 200] [--runs runs/near_far] [--init CHECKPOINT] [--tag NAME] [--workers 2] [--resume]
 Datasets: `teachcell dataset generate --objects buttons --capture 40 --distance near|far --n 4000`, parts
 within +-16 cm of the marker (the thesis's placement), split by background (`--scenes` images each,
 made or finished under RUNS/). Nets: `bench/common.py:train_arm` (lite, pretrained start, `--epochs` of
-`--samples`). Scored: AP, AD-S and ADD-S (raw, prior, edges) on `--images` of each test split, whose
-backgrounds neither net saw. About 35 minutes for the defaults on two cores.
+`--samples`), or with `--init` both fine-tuned from one trained checkpoint: the cell net
+(`perception/posenet/checkpoints/cell_lite.pt`, which saw neither set's backgrounds nor its
+placement) answers what a user with the shipped cell net gains from photos taken near or far. Scored:
+AP, AD-S and ADD-S (raw, prior, edges = the acting path) on `--images` of each test split, whose
+backgrounds neither net saw. Written to `near_far.json`, or `near_far_TAG.json` with `--tag`. About 35
+minutes for the defaults on two cores; with `--init` and `--epochs 2`, about 75.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench.common import ar_dataset, machine, parser, train_arm, write_json  # noqa: E402
 
 SEEDS = {"near": 21, "far": 22}
+CELL_NET = "perception/posenet/checkpoints/cell_lite.pt"
 
 
 def main() -> None:
@@ -30,7 +35,11 @@ def main() -> None:
     p.add_argument("--epochs", type=int, default=1)
     p.add_argument("--images", type=int, default=200, help="test images scored per split (default 200)")
     p.add_argument("--runs", type=Path, default=Path("runs/near_far"))
+    p.add_argument("--init", type=Path, default=None, help="fine-tune both nets from this checkpoint")
+    p.add_argument("--tag", default="", help="suffix of the results file: near_far_TAG.json")
     args = p.parse_args()
+    if args.init is not None and not args.init.exists():
+        raise SystemExit(f"near_far: --init {args.init}: no such checkpoint (e.g. {CELL_NET})")
     from perception.posenet.evaluate import VARIANTS, _clean, evaluate
 
     data = {}
@@ -44,14 +53,15 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for d in SEEDS:
             run = args.runs / f"net_{d}"
-            entry = {"training": train_arm(data[d], run, args.samples, args.epochs)}
+            entry = {"training": train_arm(data[d], run, args.samples, args.epochs, init=args.init)}
             for other in SEEDS:
                 m = evaluate(data[other], run / "model.pt", Path(tmp) / d / other, limit=args.images, overlays=0)
                 entry[f"{other}_test"] = {"images": m["images"], **{k: m[k]["average"] for k in VARIANTS}}
                 entry[f"{other}_test"]["per_class_edges"] = m["edges"]["per_class"]
             result["arms"][d] = entry
     result["config"] = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}
-    write_json(args.out / "near_far.json", _clean(result))
+    name = f"near_far_{args.tag}.json" if args.tag else "near_far.json"
+    write_json(args.out / name, _clean(result))
     for d, entry in result["arms"].items():
         for other in SEEDS:
             e = entry[f"{other}_test"]
@@ -59,7 +69,7 @@ def main() -> None:
                 f"net {d:4s} on {other:4s}: AP {e['raw']['ap']:.3f}  AD-S raw/edges {e['raw']['ads_mm']:.2f} / "
                 f"{e['edges']['ads_mm']:.2f} mm  ADD-S edges {100 * e['edges']['adds_correct']:.1f} %"
             )
-    print(f"wrote {args.out / 'near_far.json'}")
+    print(f"wrote {args.out / name}")
 
 
 if __name__ == "__main__":

@@ -189,6 +189,22 @@ def test_training_goes_on_from_a_shipped_checkpoints_weights(run, tmp_path):
         initial_weights(tmp_path / "none.pt", "tiny", names)
 
 
+def test_a_fine_tuned_comparison_arm_records_its_start_and_is_not_kept_for_another(run, data, tmp_path):
+    """`bench/near_far.py --init`: an arm kept from an earlier run must have started where this one
+    asks, or a fine-tune would be reported as a from-ImageNet arm (and the reverse)."""
+    from bench.common import train_arm
+
+    out, _, _ = run
+    arm = tmp_path / "arm"
+    first = train_arm(data, arm, samples=8, epochs=1, preset="tiny", init=out / "model.pt")
+    assert first["init"] == str(out / "model.pt") and "train_minutes" in first
+    stamp = (arm / "model.pt").stat().st_mtime_ns
+    assert train_arm(data, arm, samples=8, epochs=1, preset="tiny", init=out / "model.pt") == first
+    assert (arm / "model.pt").stat().st_mtime_ns == stamp  # kept, not trained again
+    with pytest.raises(ValueError, match="other settings"):  # the run folder holds the fine-tune's state
+        train_arm(data, arm, samples=8, epochs=1, preset="tiny")
+
+
 @pytest.fixture(scope="module")
 def near_data(tmp_path_factory):
     """A second set at the near distance, its parts around the marker: another region than `data`'s."""

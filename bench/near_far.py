@@ -7,11 +7,13 @@ Datasets: `teachcell dataset generate --objects buttons --capture 40 --distance 
 within +-16 cm of the marker (the thesis's placement), split by background (`--scenes` images each,
 made or finished under RUNS/). Nets: `bench/common.py:train_arm` (lite, pretrained start, `--epochs` of
 `--samples`), or with `--init` both fine-tuned from one trained checkpoint: the cell net
-(`perception/posenet/checkpoints/cell_lite.pt`, which saw neither set's backgrounds nor its
-placement) answers what a user with the shipped cell net gains from photos taken near or far. Scored:
+(`perception/posenet/checkpoints/cell_lite.pt`, shipped beside the default one, which saw neither
+set's backgrounds nor its placement) answers what a user holding a net for the cell gains from photos
+taken near or far; the start itself is scored beside them (arm `start`). Scored:
 AP, AD-S and ADD-S (raw, prior, edges = the acting path) on `--images` of each test split, whose
 backgrounds neither net saw. Written to `near_far.json`, or `near_far_TAG.json` with `--tag`. About 35
-minutes for the defaults on two cores; with `--init` and `--epochs 2`, about 75.
+minutes for the defaults on two cores; with `--init`, about 40 an epoch of each arm (session 23: 24
+minutes of training and 8 of tilt calibration on the validation images).
 """
 
 from __future__ import annotations
@@ -50,12 +52,18 @@ def main() -> None:
         )
         print(f"{d}: {summary['images_per_split']} images, marker error {summary['marker_pose_error_vs_truth']}")
     result: dict = {"benchmark": "near_far", "machine": machine(), "arms": {}}
+    # a fine-tune's start is scored too: what each set's photos added to it is the figure
+    arms = [*SEEDS, *(["start"] if args.init is not None else [])]
     with tempfile.TemporaryDirectory() as tmp:
-        for d in SEEDS:
-            run = args.runs / f"net_{d}"
-            entry = {"training": train_arm(data[d], run, args.samples, args.epochs, init=args.init)}
+        for d in arms:
+            if d == "start":
+                checkpoint, entry = args.init, {"training": {"init": str(args.init), "samples": 0}}
+            else:
+                run = args.runs / f"net_{d}"
+                checkpoint = run / "model.pt"
+                entry = {"training": train_arm(data[d], run, args.samples, args.epochs, init=args.init)}
             for other in SEEDS:
-                m = evaluate(data[other], run / "model.pt", Path(tmp) / d / other, limit=args.images, overlays=0)
+                m = evaluate(data[other], checkpoint, Path(tmp) / d / other, limit=args.images, overlays=0)
                 entry[f"{other}_test"] = {"images": m["images"], **{k: m[k]["average"] for k in VARIANTS}}
                 entry[f"{other}_test"]["per_class_edges"] = m["edges"]["per_class"]
             result["arms"][d] = entry
@@ -66,7 +74,7 @@ def main() -> None:
         for other in SEEDS:
             e = entry[f"{other}_test"]
             print(
-                f"net {d:4s} on {other:4s}: AP {e['raw']['ap']:.3f}  AD-S raw/edges {e['raw']['ads_mm']:.2f} / "
+                f"net {d:5s} on {other:4s}: AP {e['raw']['ap']:.3f}  AD-S raw/edges {e['raw']['ads_mm']:.2f} / "
                 f"{e['edges']['ads_mm']:.2f} mm  ADD-S edges {100 * e['edges']['adds_correct']:.1f} %"
             )
     print(f"wrote {args.out / name}")

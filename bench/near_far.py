@@ -52,16 +52,15 @@ def main() -> None:
         )
         print(f"{d}: {summary['images_per_split']} images, marker error {summary['marker_pose_error_vs_truth']}")
     result: dict = {"benchmark": "near_far", "machine": machine(), "arms": {}}
-    # a fine-tune's start is scored too: what each set's photos added to it is the figure
-    arms = [*SEEDS, *(["start"] if args.init is not None else [])]
+    nets = {}  # arm -> (its checkpoint, how it was trained)
+    for d in SEEDS:
+        run = args.runs / f"net_{d}"
+        nets[d] = (run / "model.pt", train_arm(data[d], run, args.samples, args.epochs, init=args.init))
+    if args.init is not None:  # a fine-tune's start is scored too: what each set's photos added is the figure
+        nets["start"] = (args.init, {"init": str(args.init), "samples": 0})
     with tempfile.TemporaryDirectory() as tmp:
-        for d in arms:
-            if d == "start":
-                checkpoint, entry = args.init, {"training": {"init": str(args.init), "samples": 0}}
-            else:
-                run = args.runs / f"net_{d}"
-                checkpoint = run / "model.pt"
-                entry = {"training": train_arm(data[d], run, args.samples, args.epochs, init=args.init)}
+        for d, (checkpoint, training) in nets.items():
+            entry = {"training": training}
             for other in SEEDS:
                 m = evaluate(data[other], checkpoint, Path(tmp) / d / other, limit=args.images, overlays=0)
                 entry[f"{other}_test"] = {"images": m["images"], **{k: m[k]["average"] for k in VARIANTS}}

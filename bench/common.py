@@ -169,21 +169,76 @@ def ar_dataset(
     return generate(out, backgrounds, config, skipped, workers=workers)
 
 
+CELL_NET = "perception/posenet/checkpoints/cell_lite.pt"  # a trained start for fine-tuned arms
+
+
+def fine_tune_options(p: argparse.ArgumentParser) -> None:
+    """`--init CHECKPOINT` (every arm fine-tuned from one trained net, the start scored beside them) and
+    `--tag NAME` (results in `NAME_TAG.json`, so a fine-tune does not overwrite the from-ImageNet run)."""
+    p.add_argument(
+        "--init", type=Path, default=None, help=f"fine-tune every arm from this checkpoint (e.g. {CELL_NET})"
+    )
+    p.add_argument("--tag", default="", help="suffix of the results file: NAME_TAG.json")
+
+
+def check_init(args: argparse.Namespace, bench: str) -> None:
+    if args.init is not None and not args.init.exists():
+        raise SystemExit(f"{bench}: --init {args.init}: no such checkpoint (e.g. {CELL_NET})")
+
+
 def arm_parser(description: str, base: str, base_help: str, variant: str, runs: str) -> argparse.ArgumentParser:
-    """The options of a benchmark that sets one variant arm against a trained base arm: `--BASE` (its
-    dataset), `--BASE-run` (its `train_arm` run), `--VARIANT-data` (made under `--runs` unless given),
-    `--images` per test set, and the common `--scenes`, `--workers`, `--resume`, `--out`."""
+    """The options of a benchmark that sets one variant arm against a base arm: `--BASE` (its dataset),
+    either `--BASE-run` (a trained `train_arm` run; the variant gets its settings) or `--init` (both arms
+    fine-tuned from one checkpoint for `--samples` x `--epochs`), `--VARIANT-data` (made under `--runs`
+    unless given), `--images` per test set, `--tag`, and the common `--scenes`, `--workers`, `--resume`,
+    `--out`."""
     p = parser(description, scenes=300, workers=2)
     p.add_argument(f"--{base}", type=Path, required=True, help=base_help)
-    p.add_argument(f"--{base}-run", type=Path, required=True, help="net trained on it (a train_arm run folder)")
+    p.add_argument(f"--{base}-run", type=Path, help="net trained on it (a train_arm run folder); or --init")
     p.add_argument(f"--{variant}-data", type=Path, help=f"the other arm's dataset (default: RUNS/{variant}_data)")
     p.add_argument("--runs", type=Path, default=Path(runs))
     p.add_argument("--images", type=int, default=200, help="images of each test set scored (default 200)")
+    p.add_argument("--samples", type=int, default=3200, help="samples an epoch of each arm, with --init (3200)")
+    p.add_argument("--epochs", type=int, default=1, help="epochs of each arm, with --init (default 1)")
+    fine_tune_options(p)
     return p
 
 
-def score_arms(arms: dict[str, Path], tests: dict[str, Path], images: int) -> dict:
-    """Each arm's `run/model.pt` on the test split of each test dataset (`images` of it): AP, AD-S and
+def comparison_nets(
+    args: argparse.Namespace, base: tuple[str, str, Path], variant: tuple[str, str, Path], bench: str
+) -> dict[str, tuple[Path, dict]]:
+    """The nets an `arm_parser` benchmark scores, as arm label -> (checkpoint, how it was trained);
+    `base` and `variant` are (option name, arm label, dataset). Without `--init` the variant is trained
+    under RUNS/ with `--BASE-run`'s settings, so both arms have seen as many samples. With it both are
+    fine-tuned from the checkpoint under RUNS/LABEL_from_STEM, and the start is scored too (arm
+    `start`): what each dataset added to it is the figure, not what one epoch from ImageNet reaches."""
+    (base_opt, base_label, base_data), (variant_opt, variant_label, variant_data) = base, variant
+    base_run = getattr(args, f"{base_opt}_run")
+    if (base_run is None) == (args.init is None):
+        raise SystemExit(
+            f"{bench}: give --{base_opt}-run (a trained arm) or --init (a checkpoint), not both or neither"
+        )
+    if args.init is None:
+        settings = json.loads((base_run / "arm.json").read_text())
+        variant_run = args.runs / variant_opt
+        train_arm(variant_data, variant_run, settings["samples"], settings["epochs"])
+        return {base_label: trained_net(base_run), variant_label: trained_net(variant_run)}
+    check_init(args, bench)
+    nets = {}
+    for opt, label, data in ((base_opt, base_label, base_data), (variant_opt, variant_label, variant_data)):
+        run = args.runs / f"{opt}_from_{args.init.stem}"
+        nets[label] = (run / "model.pt", train_arm(data, run, args.samples, args.epochs, init=args.init))
+    nets["start"] = (args.init, {"init": str(args.init), "samples": 0})
+    return nets
+
+
+def trained_net(run: Path) -> tuple[Path, dict]:
+    """A `train_arm` run folder as (its checkpoint, how it was trained)."""
+    return run / "model.pt", json.loads((run / "arm.json").read_text())
+
+
+def score_arms(nets: dict[str, tuple[Path, dict]], tests: dict[str, Path], images: int) -> dict:
+    """Each arm's checkpoint on the test split of each test dataset (`images` of it): AP, AD-S and
     ADD-S averages (raw, prior, edges) and false positives per image at the acting score."""
     import tempfile
 
@@ -191,10 +246,10 @@ def score_arms(arms: dict[str, Path], tests: dict[str, Path], images: int) -> di
 
     out: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for arm, run in arms.items():
-            entry = {"run": str(run), "training": json.loads((run / "arm.json").read_text())}
+        for arm, (checkpoint, training) in nets.items():
+            entry = {"checkpoint": str(checkpoint), "training": training}
             for where, data in tests.items():
-                m = evaluate(data, run / "model.pt", Path(tmp) / arm / where, limit=images, overlays=0)
+                m = evaluate(data, checkpoint, Path(tmp) / arm / where, limit=images, overlays=0)
                 entry[where] = {
                     "data": str(data),
                     "images": m["images"],
@@ -221,10 +276,12 @@ def print_arms(arms: dict, tests) -> None:
 
 
 def finish_arms(result: dict, args, name: str, tests) -> None:
-    """Record the run's options, write `OUT/NAME.json` atomically and print each arm's row."""
+    """Record the run's options, write `OUT/NAME.json` (`NAME_TAG.json` with `--tag`) atomically and print
+    each arm's row."""
     from perception.posenet.evaluate import _clean
 
     result["config"] = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}
-    write_json(args.out / f"{name}.json", _clean(result))
+    path = args.out / (f"{name}_{args.tag}.json" if getattr(args, "tag", "") else f"{name}.json")
+    write_json(path, _clean(result))
     print_arms(result["arms"], tests)
-    print(f"wrote {args.out / (name + '.json')}")
+    print(f"wrote {path}")

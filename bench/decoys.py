@@ -1,10 +1,14 @@
 """Decoys in training vs none: false positives on images holding objects the network never learned (the
 thesis's second open question), at the same compute.
 
-Usage: python bench/decoys.py --plain DIR --plain-run DIR [--decoy-data DIR] [--runs runs/decoys]
-       [--images 200] [--scenes 300] [--workers 2] [--resume]
+Usage: python bench/decoys.py --plain DIR (--plain-run DIR | --init CHECKPOINT [--samples 3200] [--epochs 1])
+       [--decoy-data DIR] [--runs runs/decoys] [--images 200] [--tag NAME] [--scenes 300] [--workers 2]
+       [--resume]
 `--plain` is an AR dataset without decoys and `--plain-run` a net trained on it by `bench/common.py:
-train_arm` (e.g. `bench/ar_vs_renders.py`'s AR arm). The decoy arm's dataset is the same generator, same
+train_arm` (e.g. `bench/ar_vs_renders.py`'s AR arm); or, with `--init`, both arms are fine-tuned from
+that checkpoint and it is scored beside them (`bench/common.py:comparison_nets`): the cell net
+(`perception/posenet/checkpoints/cell_lite.pt`, trained on `data/cell4k`, which has no decoys) asks
+what decoys added to a net that already finds the parts. The decoy arm's dataset is the same generator, same
 backgrounds, seed and region, with TRAIN_DECOYS placed and rendered but never labelled; it is made
 (resumably) unless given, and its net trained with the plain run's settings (same samples). Both nets
 are scored on two fresh AR test sets (`--images` each, their own captured backgrounds and seeds) holding
@@ -12,7 +16,7 @@ objects no net was trained on, none of them among the decoys: UNTRAINED_SCREWS, 
 shaped like ours in other colours, added to a user catalogue under RUNS/objects); and on the plain
 dataset's test split: AP, ADD-S and false positives per image at the score the robot acts on.
 `--scenes`, `--workers` and `--resume` go to the dataset generators (images and worker processes; a re-
-run goes on). About 25 minutes on two cores.
+run goes on). About 25 minutes on two cores; with `--init`, about 40 an epoch of each arm.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import ar_dataset, arm_parser, finish_arms, machine, score_arms, train_arm  # noqa: E402
+from bench.common import ar_dataset, arm_parser, comparison_nets, finish_arms, machine, score_arms  # noqa: E402
 
 TRAIN_DECOYS = "m6x30_hex,m8x50_socket"  # screws: a hex head and a long socket head
 UNTRAINED_SCREWS = "m8x16_round,m8x25_socket,m4x40_countersunk"  # a button-like round head among them
@@ -83,16 +87,14 @@ def main() -> None:
             split=(0, 0, 1),
         )
     tests["plain_test"] = args.plain
-    arms = {"no decoys": args.plain_run, "decoys": args.runs / "decoys"}
-    settings = json.loads((args.plain_run / "arm.json").read_text())
-    train_arm(decoy_data, arms["decoys"], settings["samples"], settings["epochs"])
+    nets = comparison_nets(args, ("plain", "no decoys", args.plain), ("decoy", "decoys", decoy_data), "decoys")
     result: dict = {
         "benchmark": "decoys",
         "machine": machine(),
         "train_decoys": TRAIN_DECOYS,
         "untrained": {"screws": UNTRAINED_SCREWS, "lookalikes": {k: v[:3] for k, v in LOOKALIKES.items()}},
     }
-    result["arms"] = score_arms(arms, tests, args.images)
+    result["arms"] = score_arms(nets, tests, args.images)
     finish_arms(result, args, "decoys", tests)
 
 

@@ -24,10 +24,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import ar_dataset, machine, parser, train_arm, write_json  # noqa: E402
+from bench.common import ar_dataset, check_init, fine_tune_options, machine, parser, train_arm, write_json  # noqa: E402
 
 SEEDS = {"near": 21, "far": 22}
-CELL_NET = "perception/posenet/checkpoints/cell_lite.pt"
 
 
 def main() -> None:
@@ -37,11 +36,9 @@ def main() -> None:
     p.add_argument("--epochs", type=int, default=1)
     p.add_argument("--images", type=int, default=200, help="test images scored per split (default 200)")
     p.add_argument("--runs", type=Path, default=Path("runs/near_far"))
-    p.add_argument("--init", type=Path, default=None, help="fine-tune both nets from this checkpoint")
-    p.add_argument("--tag", default="", help="suffix of the results file: near_far_TAG.json")
+    fine_tune_options(p)
     args = p.parse_args()
-    if args.init is not None and not args.init.exists():
-        raise SystemExit(f"near_far: --init {args.init}: no such checkpoint (e.g. {CELL_NET})")
+    check_init(args, "near_far")
     from perception.posenet.evaluate import VARIANTS, _clean, evaluate
 
     data = {}

@@ -88,8 +88,8 @@ def main() -> None:
     result: dict = {"benchmark": "screws", "machine": machine(), "preset": PRESET, "arms": {}}
     for name, folder in data.items():
         run = args.runs / name.lower()
-        train_arm(folder, run, args.samples, 1, PRESET)
-        scored = score_arms({name: run}, {"own_test": folder}, args.images)[name]
+        training = train_arm(folder, run, args.samples, 1, PRESET)
+        scored = score_arms({name: (run / "model.pt", training)}, {"own_test": folder}, args.images)[name]
         scored["thesis"] = dict(zip(("ap", "ads_mm", "adds_percent"), THESIS[name], strict=True))
         result["arms"][name] = scored
     result["config"] = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}

@@ -205,6 +205,24 @@ def test_a_fine_tuned_comparison_arm_records_its_start_and_is_not_kept_for_anoth
         train_arm(data, arm, samples=8, epochs=1, preset="tiny")
 
 
+def test_a_comparison_bench_takes_a_trained_base_arm_or_a_start_to_fine_tune_both_from(tmp_path):
+    """`bench/decoys.py` and `bench/environments.py`: `--plain-run` (the variant gets its settings) and
+    `--init` (both arms fine-tuned) are two ways to fix the compute; given both, or neither, the bench
+    cannot tell which comparison is meant and says so in one line, before any training."""
+    from bench.common import arm_parser, comparison_nets
+
+    p = arm_parser("decoys", "plain", "AR dataset without decoys", "decoy", str(tmp_path))
+    data = (("plain", "no decoys", tmp_path / "a"), ("decoy", "decoys", tmp_path / "b"))
+    for argv in ([], ["--plain-run", str(tmp_path), "--init", str(tmp_path / "x.pt")]):
+        args = p.parse_args(["--plain", str(tmp_path), *argv])
+        with pytest.raises(SystemExit, match="give --plain-run .* or --init .*, not both or neither"):
+            comparison_nets(args, *data, "decoys")
+    args = p.parse_args(["--plain", str(tmp_path), "--init", str(tmp_path / "x.pt")])
+    with pytest.raises(SystemExit, match=r"decoys: --init .*x\.pt: no such checkpoint \(e\.g\. .*cell_lite\.pt\)"):
+        comparison_nets(args, *data, "decoys")
+    assert not any(tmp_path.iterdir())  # nothing trained, nothing made
+
+
 @pytest.fixture(scope="module")
 def near_data(tmp_path_factory):
     """A second set at the near distance, its parts around the marker: another region than `data`'s."""

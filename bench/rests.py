@@ -1,6 +1,6 @@
 """How a button rests, told from the image: the support prior's rule (the network's tilt, the catalogue's
 resting probabilities, the slot its ray passes) against edge verification of every resting hypothesis
-(`perception.posenet.plugin.verify_rest`), over a sweep of the margin an edge fit must win by.
+(`perception.posenet.resting.verify_rest`), over a sweep of the margin an edge fit must win by.
 
 Usage: python bench/rests.py --data DIR [--split val] [--scenes 400] [--workers 1] [--resume]
        [--checkpoint PATH]
@@ -57,7 +57,7 @@ class Work:
     def __call__(self, i: int) -> dict:
         import cv2
 
-        from perception.posenet.plugin import table_poses
+        from perception.posenet.resting import table_poses
         from perception.refine import EdgeAligner
 
         if "frames" not in _CACHE:
@@ -101,8 +101,8 @@ def picture(data: Path, split: str, checkpoint: str, index: int, path: Path) -> 
     import cv2
 
     from perception.posenet.data import class_info, read_split
-    from perception.posenet.plugin import read_faces, table_poses
     from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
+    from perception.posenet.resting import read_faces, table_poses
     from perception.refine import EdgeAligner
 
     predictor = Predictor(checkpoint)
@@ -146,7 +146,8 @@ def main() -> None:
     p.add_argument("--checkpoint", help="posenet checkpoint (default: the shipped one)")
     args = p.parse_args()
     from perception.posenet.data import class_info, read_split
-    from perception.posenet.plugin import REST_BOX_WEIGHT_PX, REST_MARGIN_PX, default_checkpoint, rest_choice
+    from perception.posenet.plugin import default_checkpoint
+    from perception.posenet.resting import REST_BOX_WEIGHT_PX, REST_MARGIN_PX, rest_choice
 
     checkpoint = str(args.checkpoint or default_checkpoint() or "")
     if not checkpoint:

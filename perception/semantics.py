@@ -188,7 +188,7 @@ def network_located(predictor, frame, variants=("edges",)) -> dict[str, list]:
     prior) and `edges` (prior and edge alignment: what the plugin acts on). The network runs once."""
     import cv2
 
-    from perception.posenet.plugin import read_faces, table_poses
+    from perception.posenet.resting import read_faces, table_poses
     from perception.refine import EdgeAligner
 
     rgb = cv2.cvtColor(cv2.imread(str(frame.rgb_path)), cv2.COLOR_BGR2RGB)

@@ -11,7 +11,7 @@ import pytest
 from app.scene import Placement
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS
-from perception.posenet.plugin import prior_poses, read_faces
+from perception.posenet.resting import prior_poses, read_faces
 from perception.refine import EdgeAligner
 from perception.visibility import face_px_in_frame
 from tests.views import error_mm, table_view

@@ -9,8 +9,8 @@ import pytest
 
 from app.scene import Placement
 from domains import pose as P
-from perception.posenet import plugin
-from perception.posenet.plugin import prior_poses
+from perception.posenet import resting
+from perception.posenet.resting import prior_poses
 from perception.refine import EdgeAligner
 from tests.views import error_mm, table_view
 
@@ -51,7 +51,7 @@ def test_the_better_scored_board_of_a_name_holds_the_best_fitting_pose(scene):
 
 
 def test_without_it_the_button_is_not_seated(scene, monkeypatch):
-    monkeypatch.setattr(plugin, "_best_fitting", lambda *args: None)
+    monkeypatch.setattr(resting, "_best_fitting", lambda *args: None)
     _, out, truth, aligner = _prior(scene)
     assert error_mm(out[0], truth["board3"], "board3") > 20.0, aligner.log
     assert error_mm(out[2], truth["red_button"], "red_button") > 4.0, aligner.log

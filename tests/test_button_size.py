@@ -12,7 +12,7 @@ from app.scene import Placement
 from domains import pose as P
 from domains.buttons.catalogue import UNKNOWN_BUTTON
 from perception.posenet.data import cut_by_image, hull_box
-from perception.posenet.plugin import prior_poses
+from perception.posenet.resting import prior_poses
 from perception.refine import EdgeAligner
 from tests.views import table_view
 

@@ -11,7 +11,7 @@ from domains import pose as P
 from domains.buttons.catalogue import LOOK_ALIKES
 from perception.faces import read_face
 from perception.metrics import add
-from perception.posenet.plugin import read_faces
+from perception.posenet.resting import read_faces
 
 
 @pytest.fixture(scope="module")

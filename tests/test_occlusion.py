@@ -10,7 +10,7 @@ import pytest
 from app.scene import Placement
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS
-from perception.posenet.plugin import prior_poses
+from perception.posenet.resting import prior_poses
 from perception.refine import EdgeAligner, behind_boxes, body_outline
 from tests.views import error_mm, table_view
 

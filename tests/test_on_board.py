@@ -12,8 +12,8 @@ from app.cell import Cell
 from app.scene import Placement, SceneSpec
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS
-from perception.posenet import plugin
-from perception.posenet.plugin import prior_poses
+from perception.posenet import resting
+from perception.posenet.resting import prior_poses
 from perception.refine import EdgeAligner
 from tests.views import error_mm
 
@@ -54,6 +54,6 @@ def test_a_button_standing_on_a_board_beside_its_hole_is_seen_there(scene):
 
 
 def test_without_the_hypothesis_it_is_seated_in_the_hole(scene, monkeypatch):
-    monkeypatch.setattr(plugin, "ON_BOARD_FIT_PX", -1.0)  # no fit is good enough: the slot rule alone
+    monkeypatch.setattr(resting, "ON_BOARD_FIT_PX", -1.0)  # no fit is good enough: the slot rule alone
     error, aligner = _placed(scene)
     assert error > 10.0, aligner.log

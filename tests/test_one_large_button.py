@@ -12,7 +12,7 @@ import pytest
 from app.scene import Placement
 from domains import pose as P
 from domains.buttons.catalogue import UNKNOWN_BUTTON
-from perception.posenet.plugin import _one_large_button, prior_poses
+from perception.posenet.resting import _one_large_button, prior_poses
 from perception.refine import EdgeAligner
 from tests.views import table_view
 

@@ -428,7 +428,8 @@ def test_a_close_camera_looking_along_the_table_frames_only_the_region_inside_th
 
 # -- the plugin's own reasoning, on constructed detections --------------------------------------------
 from domains.buttons.catalogue import BOARDS, BUTTONS  # noqa: E402
-from perception.posenet.plugin import PosenetPerception, prior_poses, slot_rule, support_prior  # noqa: E402
+from perception.posenet.plugin import PosenetPerception  # noqa: E402
+from perception.posenet.resting import prior_poses, slot_rule, support_prior  # noqa: E402
 
 
 def _camera_over_table() -> np.ndarray:
@@ -639,7 +640,7 @@ def test_posenet_sees_only_the_observation(run):
 
 
 def test_resting_pose_choice_weighs_the_network_tilt_by_its_measured_calibration():
-    from perception.posenet.plugin import resting_pose_of
+    from perception.posenet.resting import resting_pose_of
 
     spec = BUTTONS["safety_button"]
     read = P.rot_x(np.radians(66.0))  # the side pose's tilt, as the network reads it

@@ -11,7 +11,7 @@ from app.scene import Placement, SceneSpec
 from domains import pose as P
 from domains.buttons.catalogue import BUTTONS
 from perception.posenet.data import hull_box
-from perception.posenet.plugin import by_the_face, prior_poses, read_faces, rest_choice, support_prior
+from perception.posenet.resting import by_the_face, prior_poses, read_faces, rest_choice, support_prior
 from perception.refine import EdgeAligner, body_outline
 from perception.visibility import face_visible
 from tests.views import table_view

@@ -9,7 +9,7 @@ import pytest
 from app.scene import CameraSpec, Placement
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS
-from perception.posenet.plugin import RECALL_FLOOR, prior_poses
+from perception.posenet.resting import RECALL_FLOOR, prior_poses
 from perception.refine import EdgeAligner
 from tests.views import error_mm, table_view
 
@@ -57,10 +57,10 @@ def test_the_slot_height_is_the_unseen_boards_own(scene, monkeypatch):
     hold a button 10 mm higher than the board it stands in: that height fits no better than the table."""
     from dataclasses import replace
 
-    from perception.posenet import plugin
+    from perception.posenet import resting
 
-    board3 = plugin.BOARDS["board3"]
-    monkeypatch.setitem(plugin.BOARDS, "board3", replace(board3, size=(*board3.size[:2], board3.size[2] + 0.01)))
+    board3 = resting.BOARDS["board3"]
+    monkeypatch.setitem(resting.BOARDS, "board3", replace(board3, size=(*board3.size[:2], board3.size[2] + 0.01)))
     only_the_tall_one = ("board3", "red_button", "arrow_button", "safety_button")
     error, aligner = _placed(scene, "red_button", only_the_tall_one)
     assert error > 4.0, aligner.log

@@ -26,8 +26,8 @@ from tqdm import tqdm
 from perception import bop
 from perception.metrics import add, adi, average_precision, iou
 from perception.posenet.data import MIN_VISIBLE, cut_by_image, dataset_roots, hull_box, read_split
-from perception.posenet.plugin import read_faces, table_poses
 from perception.posenet.predict import PoseDetection, Predictor, draw_detections, model_sizes
+from perception.posenet.resting import read_faces, table_poses
 from perception.refine import EdgeAligner
 
 # raw network poses; with the support prior; with the prior and edge alignment (what the plugin uses)
@@ -341,7 +341,7 @@ def tilt_calibration(
     the network predicts, from the detections matched within 3 cm on `split`. The support prior's MAP
     choice of resting pose uses it, so a network whose tilt says little falls back on the catalogue's
     resting probabilities instead of laying upright parts down."""
-    from perception.posenet.plugin import _spec, _tilt
+    from perception.posenet.resting import _spec, _tilt
 
     roots = dataset_roots(data)  # several sets trained together: an even share of each
     share = None if limit is None else max(1, limit // len(roots))

@@ -210,7 +210,7 @@ def comparison_nets(
     """The nets an `arm_parser` benchmark scores, as arm label -> (checkpoint, how it was trained);
     `base` and `variant` are (option name, arm label, dataset). Without `--init` the variant is trained
     under RUNS/ with `--BASE-run`'s settings, so both arms have seen as many samples. With it both are
-    fine-tuned from the checkpoint under RUNS/LABEL_from_STEM, and the start is scored too (arm
+    fine-tuned from the checkpoint under RUNS/OPTION_from_STEM, and the start is scored too (arm
     `start`): what each dataset added to it is the figure, not what one epoch from ImageNet reaches."""
     (base_opt, base_label, base_data), (variant_opt, variant_label, variant_data) = base, variant
     base_run = getattr(args, f"{base_opt}_run")
@@ -281,7 +281,7 @@ def finish_arms(result: dict, args, name: str, tests) -> None:
     from perception.posenet.evaluate import _clean
 
     result["config"] = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}
-    path = args.out / (f"{name}_{args.tag}.json" if getattr(args, "tag", "") else f"{name}.json")
+    path = args.out / (f"{name}_{args.tag}.json" if args.tag else f"{name}.json")
     write_json(path, _clean(result))
     print_arms(result["arms"], tests)
     print(f"wrote {path}")

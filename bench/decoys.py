@@ -16,7 +16,8 @@ objects no net was trained on, none of them among the decoys: UNTRAINED_SCREWS, 
 shaped like ours in other colours, added to a user catalogue under RUNS/objects); and on the plain
 dataset's test split: AP, ADD-S and false positives per image at the score the robot acts on.
 `--scenes`, `--workers` and `--resume` go to the dataset generators (images and worker processes; a re-
-run goes on). About 25 minutes on two cores; with `--init`, about 40 an epoch of each arm.
+run goes on). About 25 minutes on two cores; with `--init`, about 90 (session 24: 32 minutes an arm-epoch
+of training and tilt calibration, 13 of scoring the three nets).
 """
 
 from __future__ import annotations

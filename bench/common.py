@@ -228,8 +228,14 @@ def comparison_nets(
     for opt, label, data in ((base_opt, base_label, base_data), (variant_opt, variant_label, variant_data)):
         run = args.runs / f"{opt}_from_{args.init.stem}"
         nets[label] = (run / "model.pt", train_arm(data, run, args.samples, args.epochs, init=args.init))
-    nets["start"] = (args.init, {"init": str(args.init), "samples": 0})
+    nets["start"] = start_net(args.init)
     return nets
+
+
+def start_net(init: Path) -> tuple[Path, dict]:
+    """A fine-tune's start checkpoint as an arm, (checkpoint, how it was trained): scored beside the
+    arms fine-tuned from it, so what each dataset added is the figure."""
+    return init, {"init": str(init), "samples": 0}
 
 
 def trained_net(run: Path) -> tuple[Path, dict]:
@@ -254,6 +260,7 @@ def score_arms(nets: dict[str, tuple[Path, dict]], tests: dict[str, Path], image
                     "data": str(data),
                     "images": m["images"],
                     "false_positives_per_image": m["false_positives_per_image"],
+                    "false_positives_per_image_as": m["false_positives_per_image_as"],
                     "at_score": m["false_positives_at_score"],
                     **{k: m[k]["average"] for k in VARIANTS},
                 }

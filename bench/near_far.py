@@ -24,7 +24,16 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.common import ar_dataset, check_init, fine_tune_options, machine, parser, train_arm, write_json  # noqa: E402
+from bench.common import (  # noqa: E402
+    ar_dataset,
+    check_init,
+    fine_tune_options,
+    machine,
+    parser,
+    start_net,
+    train_arm,
+    write_json,
+)
 
 SEEDS = {"near": 21, "far": 22}
 
@@ -54,7 +63,7 @@ def main() -> None:
         run = args.runs / f"net_{d}"
         nets[d] = (run / "model.pt", train_arm(data[d], run, args.samples, args.epochs, init=args.init))
     if args.init is not None:  # a fine-tune's start is scored too: what each set's photos added is the figure
-        nets["start"] = (args.init, {"init": str(args.init), "samples": 0})
+        nets["start"] = start_net(args.init)
     with tempfile.TemporaryDirectory() as tmp:
         for d, (checkpoint, training) in nets.items():
             entry = {"training": training}

@@ -223,6 +223,23 @@ def test_a_comparison_bench_takes_a_trained_base_arm_or_a_start_to_fine_tune_bot
     assert not any(tmp_path.iterdir())  # nothing trained, nothing made
 
 
+def test_part_shaped_training_decoys_are_user_objects_unlike_every_test_look_alike(tmp_path, monkeypatch):
+    """`bench/decoys.py --train-decoys shapes`: the question is whether part-shaped objects in training
+    teach a net to turn down look-alikes it never saw, so no training shape may be a test look-alike or a
+    part in another name: each differs from all of them in colour."""
+    from bench.decoys import LOOKALIKES, TRAIN_SHAPES, lookalike_objects
+    from domains import user_objects
+    from domains.buttons.catalogue import CATALOGUE
+
+    monkeypatch.setenv("TEACHCELL_OBJECTS", str(tmp_path))  # lookalike_objects points it at its folder
+    assert lookalike_objects(tmp_path / "objects", TRAIN_SHAPES).split(",") == list(TRAIN_SHAPES)
+    others = [v[2] for v in LOOKALIKES.values()] + [getattr(s, "rgba", None) or s.body_rgba for s in CATALOGUE.values()]
+    for name, (_, _, rgba, _) in TRAIN_SHAPES.items():
+        assert user_objects.load(name) is not None  # in the catalogue the dataset generator reads
+        assert min(np.abs(np.subtract(rgba, o)[:3]).max() for o in others) > 0.2, name
+    assert not set(TRAIN_SHAPES) & set(LOOKALIKES)
+
+
 @pytest.fixture(scope="module")
 def near_data(tmp_path_factory):
     """A second set at the near distance, its parts around the marker: another region than `data`'s."""
@@ -368,6 +385,10 @@ def test_eval_writes_metrics_csv_and_overlays(run, data, tmp_path, capsys):
     assert len(list((tmp_path / "overlays").glob("*.png"))) == 2
     assert "average: AP" in capsys.readouterr().out
     assert sum(kind["n"] for kind in metrics["acting_misses"].values()) >= 1
+    # every false positive is counted once, under the part it was taken for
+    mistaken_as = metrics["false_positives_per_image_as"]
+    assert set(mistaken_as) <= set(class_info(data).names)
+    assert sum(mistaken_as.values()) == pytest.approx(metrics["false_positives_per_image"])
 
 
 def test_acting_misses_sort_each_instance_by_where_it_lies_and_how_it_failed():

@@ -192,10 +192,12 @@ def evaluate_images(
     acting = predictor.preset.score_threshold
     # a prediction the robot would act on (score above the preset's threshold) that matches no labelled
     # part: on images with unlabelled objects, a look-alike mistaken for one of ours
-    false_positives = sum(1 for r in rows if r["gt_cls"] == -1 and r["score"] >= acting)
+    mistaken = [names[r["pred_cls"]] for r in rows if r["gt_cls"] == -1 and r["score"] >= acting]
     metrics = {
         "images": n_images,
-        "false_positives_per_image": false_positives / max(1, n_images),
+        "false_positives_per_image": len(mistaken) / max(1, n_images),
+        # what each false positive was taken for: on look-alikes, which part an unknown object passes as
+        "false_positives_per_image_as": {n: mistaken.count(n) / max(1, n_images) for n in names if n in mistaken},
         "false_positives_at_score": acting,
         "preset": predictor.preset.name,
         **summaries,

@@ -11,7 +11,8 @@ dataset is the same generator, seed, region and number of photos, the photos sha
 environments 0-3 (`app/environments.py`: other table tops and light); its net is trained with the same
 settings. Both are scored on a fresh AR test set (`--scenes` images) whose photos come from environments
 10-12, and on the one-environment dataset's test split. About 20 minutes on two cores; with `--init`,
-about 40 an epoch of each arm.
+about 70 (session 25: 5 minutes making the datasets, 22-31 an arm-epoch of training and tilt
+calibration, 8 of scoring the three nets).
 """
 
 from __future__ import annotations

@@ -125,6 +125,11 @@ class Cell:
             if part is not None:
                 rest = {r.name: r.pose for r in part.resting_poses}[p.resting]
                 self.bodies[p.name] = self._add_part(part, P.make((*p.xy, 0.001), P.rot_z(p.yaw)) @ rest)
+        # clutter is a body like any other (truth, collisions, the judge's name_of) but no inventory entry
+        for p in self.scene.clutter:
+            part = user_objects.load(p.name)
+            rest = {r.name: r.pose for r in part.resting_poses}[p.resting]
+            self.bodies[p.name] = self._add_part(part, P.make((*p.xy, 0.001), P.rot_z(p.yaw)) @ rest)
         for _ in range(int(SETTLE_SECONDS / CONTROL_DT)):
             self.step()
         self.camera_pose = look_at(self.scene.camera.eye, self.scene.camera.target)

@@ -24,6 +24,7 @@ SCHEMA_VERSION = 1
 BOARD_YAW_LIMIT = np.radians(60.0)
 BUTTON_REGION = ((0.32, 0.58), (-0.24, 0.24))  # x, y bounds (m) the arm reaches top-down with margin
 BOARD_REGION = ((0.36, 0.56), (-0.20, 0.20))
+CLUTTER_REGION = ((0.30, 0.60), (-0.27, 0.27))  # the parts' region and a margin, all in the camera's view
 
 
 class SceneError(ValueError):
@@ -96,6 +97,10 @@ class SceneSpec:
     table_centre: tuple[float, float] = (0.4, 0.0)
     extra_markers: tuple[MarkerSpec, ...] = ()  # more markers on the table, for a better table pose
     look: LookSpec = field(default_factory=LookSpec)
+    # things on the table the task was not told about (user objects, e.g. look-alikes of the parts):
+    # built, rendered and collided with like any body, but not in `object_names`, so no perception is
+    # given them as inventory and no goal can name them
+    clutter: tuple[Placement, ...] = ()
 
     def placement(self, name: str) -> Placement:
         for p in self.placements:
@@ -125,6 +130,15 @@ class SceneSpec:
             "camera": cam,
             **({"look": asdict(self.look)} if self.look != LookSpec() else {}),
             "objects": objects,
+            **(
+                {
+                    "clutter": {
+                        c.name: {"xy": list(c.xy), "yaw": float(c.yaw), "resting": c.resting} for c in self.clutter
+                    }
+                }
+                if self.clutter
+                else {}
+            ),
         }
 
     def to_yaml(self) -> str:
@@ -145,7 +159,21 @@ def _footprint(name: str) -> float:
     if name in BOARDS:
         sx, sy, _ = BOARDS[name].size
         return float(np.hypot(sx, sy) / 2)
-    return BUTTONS[name].head.radius + 0.025
+    if name in BUTTONS:
+        return BUTTONS[name].head.radius + 0.025
+    extent = user_objects.load(name).mesh().extents  # clutter is never grasped: no room for fingers
+    return float(np.hypot(extent[0], extent[1]) / 2)
+
+
+def _user_object(name: str, where: str) -> user_objects.MeshSpec:
+    spec = user_objects.load(name)
+    if not isinstance(spec, user_objects.MeshSpec):
+        added = ", ".join(user_objects.all_objects())
+        raise SceneError(
+            f"{where}: {name!r} is not a user object; clutter is made of your own objects"
+            + (f" ({added})" if added else "; add one with `teachcell objects add`")
+        )
+    return spec
 
 
 def random_scene(
@@ -154,25 +182,28 @@ def random_scene(
     slot_probability: float = 0.3,
     side_probability: float = 0.15,
     max_attempts: int = 200,
+    clutter: tuple[str, ...] = (),
 ) -> SceneSpec:
     """Boards and buttons at plausible, non-overlapping poses drawn from `seed`.
 
     Buttons stand upright, lie on their side (if allowed) or sit in a free slot. Overlaps are resampled;
-    running out of attempts is an error rather than a silently crowded scene.
+    running out of attempts is an error rather than a silently crowded scene. `clutter` (user objects)
+    is drawn last, each in its most likely resting pose, among the parts and a little around them, so
+    the parts of a seed's scene are the same with or without it.
     """
     rng = np.random.default_rng(seed)
     marker = MarkerSpec()
     taken: list[tuple[np.ndarray, float]] = [(np.array(marker.xy), marker.size * 0.75 + 0.01)]
     placements: list[Placement] = []
 
-    def draw(name: str, region) -> tuple[float, float]:
+    def draw(name: str, region, attempts: int = max_attempts) -> tuple[float, float]:
         r = _footprint(name)
-        for _ in range(max_attempts):
+        for _ in range(attempts):
             xy = np.array([rng.uniform(*region[0]), rng.uniform(*region[1])])
             if all(np.linalg.norm(xy - c) > r + rc + 0.01 for c, rc in taken):
                 taken.append((xy, r))
                 return float(xy[0]), float(xy[1])
-        raise SceneError(f"seed {seed}: could not place {name} without overlap in {max_attempts} attempts")
+        raise SceneError(f"seed {seed}: could not place {name} without overlap in {attempts} attempts")
 
     for name in BOARDS:
         x, y = draw(name, BOARD_REGION)
@@ -187,7 +218,20 @@ def random_scene(
         resting = "side" if allow_side and u < slot_probability + side_probability else "upright"
         x, y = draw(name, BUTTON_REGION)
         placements.append(Placement(name, (x, y), float(rng.uniform(-np.pi, np.pi)), resting))
-    return SceneSpec(seed=seed, placements=tuple(placements), marker=marker, extra_markers=DEFAULT_EXTRA_MARKERS)
+    extras = []
+    taken += [(np.array(m.xy), m.size * 0.75 + 0.01) for m in DEFAULT_EXTRA_MARKERS]  # never hide a marker
+    for name in clutter:
+        spec = _user_object(name, f"seed {seed}: clutter")
+        rest = max(spec.resting_poses, key=lambda r: r.probability).name
+        x, y = draw(name, CLUTTER_REGION, 10 * max_attempts)  # the gaps left between the parts are few
+        extras.append(Placement(name, (x, y), float(rng.uniform(-np.pi, np.pi)), rest))
+    return SceneSpec(
+        seed=seed,
+        placements=tuple(placements),
+        marker=marker,
+        extra_markers=DEFAULT_EXTRA_MARKERS,
+        clutter=tuple(extras),
+    )
 
 
 def cell_region() -> tuple[tuple[float, float], tuple[float, float]]:
@@ -241,7 +285,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
     version = data.get("version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
         raise SceneError(f"{source}.version: unsupported scene version {version!r}; this build reads {SCHEMA_VERSION}")
-    known_top = {"version", "seed", "table", "marker", "extra_markers", "camera", "look", "objects"}
+    known_top = {"version", "seed", "table", "marker", "extra_markers", "camera", "look", "objects", "clutter"}
     for key in data:
         if key not in known_top:
             raise SceneError(f"{source}: unknown key {key!r}; valid keys: {', '.join(sorted(known_top))}")
@@ -338,7 +382,20 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
         int(_require(lk, "texture_seed", f"{source}.look", int, 0)),
         _vector(lk, "light_direction", f"{source}.look", 3, LookSpec.light_direction),
     )
-    return SceneSpec(seed, tuple(placements), marker, camera, table_size, table_centre, tuple(extra), look)
+    clutter = []
+    for name, spec in _require(data, "clutter", source, dict, {}).items():
+        where = f"{source}.clutter.{name}"
+        if name in objects:
+            raise SceneError(f"{where}: {name} is already under objects; an object is a part or clutter, not both")
+        rests = [r.name for r in _user_object(name, where).resting_poses]
+        resting = _require(spec, "resting", where, str, rests[0])
+        if resting not in rests:
+            raise SceneError(f"{where}.resting: {resting!r} is not a resting pose of {name}; valid: {', '.join(rests)}")
+        yaw = float(_require(spec, "yaw", where, (int, float), 0.0))
+        clutter.append(Placement(name, _vector(spec, "xy", where, 2), yaw, resting))
+    return SceneSpec(
+        seed, tuple(placements), marker, camera, table_size, table_centre, tuple(extra), look, tuple(clutter)
+    )
 
 
 def read_yaml(path: str | Path, what: str, error: type[ValueError]) -> Any:

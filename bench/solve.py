@@ -2,7 +2,8 @@
 oracle pose noise, judged from simulator truth.
 
 Usage: python bench/solve.py [--scenes 100] [--noise 0 1 2 3] [--noise-scenes 25] [--workers 1] [--resume]
-       python bench/solve.py --perception posenet [--checkpoint PATH] [--scenes 100] [--workers 1] [--resume]
+       python bench/solve.py --perception posenet [--checkpoint PATH] [--clutter lookalikes|NAMES] [--scenes 100]
+       [--workers 1] [--resume]
 Families: `insert_one` (one button on the table into a free slot), `three` (all three buttons into
 three slots), `slot_to_slot` (a small button moved from its slot to another). About 9 s an episode on
 one core here: the defaults (100 scenes at noise 0, 25 at each other level, 3 families) take about 80
@@ -10,7 +11,11 @@ minutes on one worker; `--scenes 10 --noise-scenes 5` takes about 10. With `--pe
 the network is the noise) the results go to `solve_posenet.json`, every failed episode is classified
 (missed detection, wrong class, pose error -> grasp miss, jam at insertion, perceived state has no
 plan, planning, pose error, other) from the
-first perception checked against simulator truth and the executor's events.
+first perception checked against simulator truth and the executor's events. `--clutter lookalikes` puts
+bench/decoys.py's untrained look-alike parts (a blue cap, a yellow puck, a grey plate; or `--clutter`
+user objects by name) on the table of every scene, where the buttons may stand, untold to the task:
+the results go to `solve_<perception>_clutter.json`, with a failure cause for a look-alike taken for a
+goal part and the share of episodes in which the arm moved a look-alike by more than 1 cm.
 """
 
 from __future__ import annotations
@@ -27,29 +32,30 @@ from bench.common import machine, parser, run_scenes, write_json  # noqa: E402
 FAMILIES = ("insert_one", "three", "slot_to_slot")
 
 
-def make_task(family: str, seed: int):
-    """(scene, goals) for a family and seed; deterministic."""
+def make_task(family: str, seed: int, clutter: tuple[str, ...] = ()):
+    """(scene, goals) for a family and seed; deterministic. The parts and goals do not depend on
+    `clutter`, which is drawn after them."""
     from app.scene import Placement, random_scene
     from domains.buttons.catalogue import BOARDS, BUTTONS
 
     rng = np.random.default_rng(10_000 + seed)
     slots = [s for b in BOARDS.values() for s in b.slot_names]
     if family == "insert_one":
-        scene = random_scene(seed, allow_side=False, slot_probability=0.3)
+        scene = random_scene(seed, allow_side=False, slot_probability=0.3, clutter=clutter)
         on_table = [p.name for p in scene.placements if p.name in BUTTONS and p.slot is None]
         if not on_table:
-            scene = random_scene(seed, allow_side=False, slot_probability=0.0)
+            scene = random_scene(seed, allow_side=False, slot_probability=0.0, clutter=clutter)
             on_table = list(BUTTONS)
         taken = {p.slot for p in scene.placements if p.slot}
         free = [s for s in slots if s not in taken]
         button = on_table[int(rng.integers(len(on_table)))]
         return scene, [f"is_button_in_slot({button}, {free[int(rng.integers(len(free)))]})"]
     if family == "three":
-        scene = random_scene(seed, allow_side=False, slot_probability=0.0)
+        scene = random_scene(seed, allow_side=False, slot_probability=0.0, clutter=clutter)
         chosen = rng.choice(slots, size=3, replace=False)
         return scene, [f"is_button_in_slot({b}, {s})" for b, s in zip(BUTTONS, chosen, strict=True)]
     if family == "slot_to_slot":
-        scene = random_scene(seed, allow_side=False, slot_probability=0.0)
+        scene = random_scene(seed, allow_side=False, slot_probability=0.0, clutter=clutter)
         button = ["red_button", "arrow_button"][int(rng.integers(2))]
         start, goal = rng.choice(slots, size=2, replace=False)
         placements = tuple(Placement(p.name, slot=str(start)) if p.name == button else p for p in scene.placements)
@@ -61,6 +67,7 @@ def make_task(family: str, seed: int):
 
 _PLUGINS: dict = {}
 POSE_ERROR_MM = 3.0  # a goal object perceived farther off than this is a pose error (the hole clearance is 0.5)
+CLUTTER_MOVED_MM = 10.0  # a look-alike displaced farther than this by the end was touched by the arm
 
 
 def _posenet(checkpoint: str | None):
@@ -73,12 +80,14 @@ def _posenet(checkpoint: str | None):
 
 def first_look(cell, plugin, goal_objects: set[str]) -> dict:
     """What the plugin makes of the start scene, checked against truth: per inventory object found,
-    named right, position error (mm)."""
+    named right (a reading nearest a clutter object is that object taken for the part), position error
+    (mm)."""
     from app.executor import observe
 
     obs = observe(cell)
     dets = plugin.perceive(obs)
-    truth = {n: cell.pose(n)[:3, 3] for n in cell.scene.object_names}
+    clutter = [c.name for c in cell.scene.clutter]
+    truth = {n: cell.pose(n)[:3, 3] for n in [*cell.scene.object_names, *clutter]}
     out = {}
     for name in cell.scene.object_names:
         mine = [d for d in dets if d.name == name]
@@ -90,6 +99,7 @@ def first_look(cell, plugin, goal_objects: set[str]) -> dict:
             "found": bool(mine),
             "error_mm": err,
             "wrong_class": bool(mine) and nearest != name and err > 20,
+            "taken_for": nearest if bool(mine) and nearest in clutter and err > 20 else None,
             "goal": name in goal_objects,
         }
     out["_ambiguous"] = sum(1 for d in dets if d.name is None)
@@ -102,6 +112,8 @@ def classify(record: dict) -> str | None:
         return None
     look = record.get("first_look") or {}
     goal = [v for k, v in look.items() if not k.startswith("_") and v["goal"]]
+    if any(v.get("taken_for") for v in goal):
+        return "look-alike taken for a part"
     if any(not v["found"] for v in goal):
         return "missed detection"
     if any(v["wrong_class"] for v in goal):
@@ -124,17 +136,20 @@ def classify(record: dict) -> str | None:
     return "other"
 
 
-def episode(job: tuple[int, str, float], perception: str = "oracle", checkpoint: str | None = None) -> dict:
+def episode(
+    job: tuple[int, str, float], perception: str = "oracle", checkpoint: str | None = None, clutter: tuple = ()
+) -> dict:
     seed, family, noise = job
     from app.cell import Cell
     from app.solve import parse_goals, solve
     from domains import library
     from perception.oracle import OraclePerception
 
-    scene, goal_texts = make_task(family, seed)
+    scene, goal_texts = make_task(family, seed, clutter)
     actions = library.load()
     look = None
     with Cell(scene) as cell:
+        clutter_start = {c.name: cell.pose(c.name)[:3, 3].copy() for c in scene.clutter}
         goals = parse_goals(goal_texts, scene.object_names)
         if perception == "posenet":
             plugin = _posenet(checkpoint)
@@ -148,6 +163,7 @@ def episode(job: tuple[int, str, float], perception: str = "oracle", checkpoint:
         else:
             plugin = OraclePerception(noise, noise, seed=seed)
         report = solve(cell, actions, goals, plugin)
+        clutter_moved = {n: float(np.linalg.norm(cell.pose(n)[:3, 3] - xyz) * 1000) for n, xyz in clutter_start.items()}
     picks, inserts = [], []
     for entry in report.log:
         if "truth" not in entry:
@@ -176,6 +192,7 @@ def episode(job: tuple[int, str, float], perception: str = "oracle", checkpoint:
             e for e in report.events if e["event"] in ("grasp miss", "lost grasp", "jammed", "fingers stuck", "refused")
         ],
         "first_look": look,
+        "clutter_moved_mm": clutter_moved,
     }
 
 
@@ -215,6 +232,10 @@ def summarise(records: list[dict]) -> dict:
                 "failures": sorted({r["status"] for r in rs if not r["success"]}),
                 "failure_causes": _causes(rs),
             }
+            if any(r.get("clutter_moved_mm") for r in rs):
+                out[f"noise_{noise:g}/{family}"]["clutter_moved_episodes"] = _rate(
+                    [max(r["clutter_moved_mm"].values()) > CLUTTER_MOVED_MM for r in rs]
+                )
     return out
 
 
@@ -238,8 +259,20 @@ def main() -> None:
     )
     p.add_argument("--perception", default="oracle", choices=["oracle", "posenet"])
     p.add_argument("--checkpoint", help="posenet checkpoint (default: the shipped one)")
+    p.add_argument(
+        "--clutter",
+        help="untold objects on every table: 'lookalikes' (bench/decoys.py's, made as user objects under "
+        "--objects-dir) or user object names, comma-separated",
+    )
+    p.add_argument(
+        "--objects-dir", type=Path, default=Path("runs/clutter/objects"), help="user catalogue for lookalikes"
+    )
     args = p.parse_args()
     name = "solve" if args.perception == "oracle" else "solve_posenet"
+    clutter: tuple[str, ...] = ()
+    if args.clutter:
+        clutter = tuple(_clutter_objects(args.clutter, args.objects_dir).split(","))
+        name += "_clutter"
     if args.perception == "posenet":
         args.noise = [0.0]
     index = {}
@@ -255,7 +288,7 @@ def main() -> None:
         records = [r for r in map(json.loads, filter(None, lines)) if r["seed"] in index]
     else:
         records = run_scenes(
-            name, _Job(index, args.perception, args.checkpoint), order, args.workers, args.resume, args.out
+            name, _Job(index, args.perception, args.checkpoint, clutter), order, args.workers, args.resume, args.out
         )
     summary = {
         "benchmark": name,
@@ -272,6 +305,7 @@ def main() -> None:
             "scenes_noise0": args.scenes,
             "scenes_per_noise": args.noise_scenes,
             "families": args.families,
+            "clutter": list(clutter),
             "planner": "pyperplan",
             "max_replans": 3,
             "grasp_force_limit_N": 60.0,
@@ -292,6 +326,29 @@ def main() -> None:
         )
 
 
+def _clutter_objects(text: str, folder: Path) -> str:
+    """`--clutter` as user object names; 'lookalikes' makes bench/decoys.py's look-alikes in `folder` and
+    points the user catalogue there (worker processes inherit it). An unknown name stops the run here,
+    in one line, before any scene is built."""
+    import os
+
+    from domains import user_objects
+
+    if text == "lookalikes":
+        from bench.decoys import lookalike_objects
+
+        return lookalike_objects(folder)
+    os.environ.setdefault("TEACHCELL_OBJECTS", str(folder.resolve()))
+    missing = [n for n in text.split(",") if user_objects.load(n) is None]
+    if missing:
+        known = ", ".join(user_objects.all_objects()) or "none"
+        where = user_objects.catalogue_dir()
+        raise SystemExit(
+            f"--clutter: {', '.join(missing)} not in the user catalogue {where} (it has: {known}); or lookalikes"
+        )
+    return text
+
+
 def job_key(seed: int, family: str, noise: float) -> str:
     """An episode's key in the partial records: the same for any --scenes, so a run resumed with more
     scenes keeps what it has."""
@@ -301,11 +358,11 @@ def job_key(seed: int, family: str, noise: float) -> str:
 class _Job:
     """Picklable job: key -> (seed, family, noise); the record keeps the key as its `seed` field."""
 
-    def __init__(self, index: dict, perception: str = "oracle", checkpoint: str | None = None):
-        self.index, self.perception, self.checkpoint = index, perception, checkpoint
+    def __init__(self, index: dict, perception: str = "oracle", checkpoint: str | None = None, clutter: tuple = ()):
+        self.index, self.perception, self.checkpoint, self.clutter = index, perception, checkpoint, clutter
 
     def __call__(self, i: str) -> dict:
-        rec = episode(self.index[i], self.perception, self.checkpoint)
+        rec = episode(self.index[i], self.perception, self.checkpoint, self.clutter)
         rec["scene_seed"] = rec["seed"]
         rec["seed"] = i
         return rec

@@ -1,0 +1,89 @@
+"""Clutter: objects on the table the task was not told about. They are real bodies (seen, collided
+with, judged) but no inventory entry, so perception is never handed their names and no goal can use
+them; a seed's parts are the same with or without them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from app.cell import Cell
+from app.executor import observe
+from app.scene import SceneError, load_scene, parse_scene, random_scene
+from app.solve import parse_goals, solve
+from domains import library, user_objects
+from domains.atoms import VocabularyError
+from perception.oracle import OraclePerception
+
+PUCK_YELLOW = (0.9, 0.75, 0.1, 1.0)  # the safety button's yellow
+
+
+@pytest.fixture(scope="module")
+def puck(tmp_path_factory):
+    """A yellow puck the size of the safety button's head, no design on its face: a look-alike."""
+    root = tmp_path_factory.mktemp("clutter")
+    stl = root / "puck.stl"
+    trimesh.creation.cylinder(radius=0.02, height=0.014, sections=48).export(stl)
+    mp = pytest.MonkeyPatch()
+    mp.setenv("TEACHCELL_OBJECTS", str(root / "catalogue"))
+    user_objects.add_object("puck_yellow", stl, "m", symmetry="z", rgba=PUCK_YELLOW)
+    yield "puck_yellow"
+    mp.undo()
+
+
+def test_clutter_leaves_the_seeds_parts_alone_and_round_trips(puck, tmp_path):
+    plain, cluttered = random_scene(4, allow_side=False), random_scene(4, allow_side=False, clutter=(puck,))
+    assert cluttered.placements == plain.placements
+    assert [c.name for c in cluttered.clutter] == [puck] and puck not in cluttered.object_names
+    xy = np.array(cluttered.clutter[0].xy)
+    for p in cluttered.placements:
+        if p.slot is None:
+            assert np.linalg.norm(xy - np.array(p.xy)) > 0.05  # placed clear of every part on the table
+    path = tmp_path / "scene.yaml"
+    path.write_text(cluttered.to_yaml())
+    again = load_scene(path)
+    assert again.clutter[0].name == puck
+    assert np.allclose(again.clutter[0].xy, cluttered.clutter[0].xy, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("clutter", "message"),
+    [
+        ({"cap_blue": {"xy": [0.4, 0.0]}}, "'cap_blue' is not a user object"),
+        ({"puck_yellow": {"xy": [0.4]}}, "clutter.puck_yellow.xy: expected a list of 2 numbers"),
+        ({"puck_yellow": {"xy": [0.4, 0.0], "resting": "side"}}, "'side' is not a resting pose of puck_yellow"),
+    ],
+)
+def test_bad_clutter_is_one_line(puck, clutter, message):
+    with pytest.raises(SceneError, match=message) as err:
+        parse_scene({"objects": {"board3": {"xy": [0.44, 0.13]}}, "clutter": clutter})
+    assert "\n" not in str(err.value)
+
+
+def test_the_cell_sees_and_collides_with_clutter_and_the_task_still_runs(puck):
+    spec = parse_scene(
+        {
+            "seed": 7,
+            "objects": {
+                "board2": {"xy": [0.46, -0.16], "yaw": 0.2},
+                "board3": {"xy": [0.44, 0.13], "yaw": -0.35},
+                "red_button": {"xy": [0.36, -0.01], "yaw": 0.4},
+            },
+            "clutter": {puck: {"xy": [0.34, 0.22]}},
+        }
+    )
+    with pytest.raises(VocabularyError, match="puck_yellow"):
+        parse_goals([f"is_button_in_slot({puck}, board3_slot1)"], spec.object_names)
+    with Cell(spec) as cell:
+        start = cell.pose(puck)[:3, 3].copy()
+        assert abs(start[2] - 0.007) < 1.5e-3  # resting on its flat face
+        assert puck not in observe(cell).inventory
+        seen = cell.render(segmentation=True).segmentation == cell.bodies[puck]
+        assert seen.sum() > 200  # in the camera's image, a yellow disc a robot could mistake
+        assert puck in cell.checker.bodies  # an obstacle for every motion
+        goals = parse_goals(["is_button_in_slot(red_button, board3_slot2)"], spec.object_names)
+        report = solve(cell, library.load(), goals, OraclePerception())
+        moved = np.linalg.norm(cell.pose(puck)[:3, 3] - start)
+    assert report.success, report.status
+    assert moved < 0.002  # the arm worked around it

@@ -18,8 +18,9 @@ UNTRAINED_SCREWS, and LOOKALIKES (shaped like our parts, two of them in a part's
 catalogue under RUNS/objects); and on the plain dataset's test split: AP, ADD-S and false positives per
 image at the score the robot acts on, and what each false positive was taken for.
 `--scenes`, `--workers` and `--resume` go to the dataset generators (images and worker processes; a re-
-run goes on). About 25 minutes on two cores; with `--init`, about 90 (session 24: 32 minutes an arm-epoch
-of training and tilt calibration, 13 of scoring the three nets).
+run goes on). About 25 minutes on two cores; with `--init`, 50-90 (session 24: 32 minutes an arm-epoch
+of training and tilt calibration beside other work, 13 of scoring the three nets; session 26, `--train-
+decoys shapes` alone on the machine: 47 in all).
 """
 
 from __future__ import annotations

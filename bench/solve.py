@@ -233,8 +233,13 @@ def summarise(records: list[dict]) -> dict:
                 "failure_causes": _causes(rs),
             }
             if any(r.get("clutter_moved_mm") for r in rs):
-                out[f"noise_{noise:g}/{family}"]["clutter_moved_episodes"] = _rate(
+                row = out[f"noise_{noise:g}/{family}"]
+                row["clutter_moved_episodes"] = _rate(
                     [max(r["clutter_moved_mm"].values()) > CLUTTER_MOVED_MM for r in rs]
+                )
+                # any part, goal or not, read at a look-alike's place in the first look
+                row["first_look_on_clutter_episodes"] = _rate(
+                    [any(v.get("taken_for") for k, v in (r["first_look"] or {}).items() if k[0] != "_") for r in rs]
                 )
     return out
 

@@ -13,9 +13,12 @@ the network is the noise) the results go to `solve_posenet.json`, every failed e
 plan, planning, pose error, other) from the
 first perception checked against simulator truth and the executor's events. `--clutter lookalikes` puts
 bench/decoys.py's untrained look-alike parts (a blue cap, a yellow puck, a grey plate; or `--clutter`
-user objects by name) on the table of every scene, where the buttons may stand, untold to the task:
+user objects by name) on the table of every scene, among the parts and a little around them, untold to the task:
 the results go to `solve_<perception>_clutter.json`, with a failure cause for a look-alike taken for a
-goal part and the share of episodes in which the arm moved a look-alike by more than 1 cm.
+goal part and the share of episodes in which a look-alike ended more than 1 cm from where it lay (touched
+by the arm or a part; the cap, lying on its side, then rolls). The motion checker works on the
+simulator's bodies (as for the parts): it refuses to close the fingers on a look-alike taken for the part,
+where a real cell would grasp it; the task fails either way, judged from truth.
 """
 
 from __future__ import annotations
@@ -67,7 +70,7 @@ def make_task(family: str, seed: int, clutter: tuple[str, ...] = ()):
 
 _PLUGINS: dict = {}
 POSE_ERROR_MM = 3.0  # a goal object perceived farther off than this is a pose error (the hole clearance is 0.5)
-CLUTTER_MOVED_MM = 10.0  # a look-alike displaced farther than this by the end was touched by the arm
+CLUTTER_MOVED_MM = 10.0  # a look-alike displaced farther than this by the end was disturbed
 
 
 def _posenet(checkpoint: str | None):

@@ -250,6 +250,17 @@ class Cell:
         board = slot_board(slot)
         return board.slot_poses(self.pose(board.name))[slot]
 
+    def body_at(self, xyz: np.ndarray, within: float = 0.03) -> str | None:
+        """The object whose origin lies nearest `xyz`, if within `within` (m): what physically stands
+        where something is believed to be, so a move reaching for a misread part meets the thing that is
+        there (a look-alike) as a real arm would, not the part the belief names."""
+        best, name = within, None
+        for n in self.bodies:
+            d = float(np.linalg.norm(self.pose(n)[:3, 3] - np.asarray(xyz, float)))
+            if d < best:
+                best, name = d, n
+        return name
+
     def name_of(self, body: int | None) -> str | None:
         for name, b in self.bodies.items():
             if b == body:

@@ -170,6 +170,13 @@ class CellExecutor:
             pose = self.perceived_pose(b) if b in self.cell.bodies else None
             if pose is not None and np.linalg.norm(pose[:3, 3] - tcp) < 0.05:
                 near.add(b)
+        # the fingers meet whatever stands where a part at hand is perceived: a look-alike read as the
+        # part is what they close on, as on a real cell, not an obstacle the belief never saw
+        for b in list(near):
+            pose = self.perceived_pose(b) if b in BUTTONS or b in BOARDS else None
+            there = None if pose is None else self.cell.body_at(pose[:3, 3])
+            if there is not None:
+                near.add(there)
 
         def check(trajectory, linear: bool):
             if not linear:

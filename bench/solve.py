@@ -16,9 +16,9 @@ bench/decoys.py's untrained look-alike parts (a blue cap, a yellow puck, a grey 
 user objects by name) on the table of every scene, among the parts and a little around them, untold to the task:
 the results go to `solve_<perception>_clutter.json`, with a failure cause for a look-alike taken for a
 goal part and the share of episodes in which a look-alike ended more than 1 cm from where it lay (touched
-by the arm or a part; the cap, lying on its side, then rolls). The motion checker works on the
-simulator's bodies (as for the parts): it refuses to close the fingers on a look-alike taken for the part,
-where a real cell would grasp it; the task fails either way, judged from truth.
+by the arm or a part; the cap, lying on its side, then rolls). The taught moves go down on whatever
+stands where the part at hand is perceived (app/executor.py), so a look-alike taken for the part is what
+the fingers meet, as on a real cell; transits are still checked against every body in the simulator.
 """
 
 from __future__ import annotations

@@ -87,3 +87,52 @@ def test_the_cell_sees_and_collides_with_clutter_and_the_task_still_runs(puck):
         moved = np.linalg.norm(cell.pose(puck)[:3, 3] - start)
     assert report.success, report.status
     assert moved < 0.002  # the arm worked around it
+
+
+class _PuckReadAsSafety(OraclePerception):
+    """A detector that takes the puck for the safety button wherever the puck is, as the trained nets do
+    (bench/decoys.py: about once an image), and sees the real safety button not at all."""
+
+    def __init__(self, puck: str, lift: float):
+        super().__init__()
+        self.puck, self.lift = puck, lift
+
+    def perceive(self, observation, truth=None):
+        out = []
+        for d in super().perceive(observation, truth):
+            if d.name == "safety_button":
+                pose = d.pose.copy()
+                pose[:3, 3] = truth.pose(self.puck)[:3, 3] + (0.0, 0.0, self.lift)
+                d = type(d)(d.label, pose, d.score, d.name)
+            out.append(d)
+        return out
+
+
+def test_a_look_alike_read_as_the_part_is_what_the_fingers_close_on_and_the_truth_says_so(puck):
+    """The motion checker knows the simulator's bodies; it must not use that to keep the fingers off a
+    look-alike the perception named as the part (a real cell's checker could not): the arm goes down on
+    the puck as if it were the safety button, the taught grasp at the head's height closes over the
+    lower puck and misses, and the task is judged failed from truth."""
+    spec = parse_scene(
+        {
+            "seed": 7,
+            "objects": {
+                "board2": {"xy": [0.46, -0.16], "yaw": 0.2},
+                "board3": {"xy": [0.44, 0.13], "yaw": -0.35},
+                "safety_button": {"xy": [0.36, -0.01]},
+            },
+            "clutter": {puck: {"xy": [0.34, 0.22]}},
+        }
+    )
+    with Cell(spec) as cell:
+        puck_start = cell.pose(puck)[:3, 3].copy()
+        safety_start = cell.pose("safety_button")[:3, 3].copy()
+        lift = safety_start[2] - puck_start[2]
+        goals = parse_goals(["is_button_in_slot(safety_button, board3_slot3)"], spec.object_names)
+        report = solve(cell, library.load(), goals, _PuckReadAsSafety(puck, lift))
+        safety_moved = np.linalg.norm(cell.pose("safety_button")[:3, 3] - safety_start)
+    assert not any(puck in e.get("why", "") for e in report.events if e["event"] == "refused"), report.events
+    misses = [e for e in report.events if e["event"] == "grasp miss"]
+    assert misses and all(e["expected"] == "safety_button" for e in misses)
+    assert safety_moved < 0.002
+    assert not report.success and "is_button_in_slot(safety_button, board3_slot3)" not in report.truth_state

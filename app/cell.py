@@ -120,16 +120,13 @@ class Cell:
                 rest = {r.name: r.pose for r in spec.resting_poses}[p.resting]
                 pose = P.make((*p.xy, 0.001), P.rot_z(p.yaw)) @ rest
             self.bodies[p.name] = self._add_button(p.name, pose)
-        for p in self.scene.placements:
+        # user objects, the scene's parts and its clutter alike: clutter is a body like any other (truth,
+        # collisions, the judge's name_of), only not in the inventory
+        for p in (*self.scene.placements, *self.scene.clutter):
             part = user_objects.load(p.name) if p.name not in BOARDS and p.name not in BUTTONS else None
             if part is not None:
                 rest = {r.name: r.pose for r in part.resting_poses}[p.resting]
                 self.bodies[p.name] = self._add_part(part, P.make((*p.xy, 0.001), P.rot_z(p.yaw)) @ rest)
-        # clutter is a body like any other (truth, collisions, the judge's name_of) but no inventory entry
-        for p in self.scene.clutter:
-            part = user_objects.load(p.name)
-            rest = {r.name: r.pose for r in part.resting_poses}[p.resting]
-            self.bodies[p.name] = self._add_part(part, P.make((*p.xy, 0.001), P.rot_z(p.yaw)) @ rest)
         for _ in range(int(SETTLE_SECONDS / CONTROL_DT)):
             self.step()
         self.camera_pose = look_at(self.scene.camera.eye, self.scene.camera.target)

@@ -120,7 +120,7 @@ class SceneSpec:
             if p.slot is not None:
                 objects[p.name] = {"slot": p.slot}
             else:
-                objects[p.name] = {"xy": list(p.xy), "yaw": float(p.yaw), "resting": p.resting}
+                objects[p.name] = _on_table(p)
         return {
             "version": SCHEMA_VERSION,
             "seed": self.seed,
@@ -130,15 +130,7 @@ class SceneSpec:
             "camera": cam,
             **({"look": asdict(self.look)} if self.look != LookSpec() else {}),
             "objects": objects,
-            **(
-                {
-                    "clutter": {
-                        c.name: {"xy": list(c.xy), "yaw": float(c.yaw), "resting": c.resting} for c in self.clutter
-                    }
-                }
-                if self.clutter
-                else {}
-            ),
+            **({"clutter": {c.name: _on_table(c) for c in self.clutter}} if self.clutter else {}),
         }
 
     def to_yaml(self) -> str:
@@ -152,6 +144,11 @@ class SceneSpec:
             return v
 
         return yaml.safe_dump(clean(self.to_dict()), sort_keys=False)
+
+
+def _on_table(p: Placement) -> dict[str, Any]:
+    """A placement on the table as a scene file writes it."""
+    return {"xy": list(p.xy), "yaw": float(p.yaw), "resting": p.resting}
 
 
 def _footprint(name: str) -> float:
@@ -278,6 +275,16 @@ def _vector(mapping: dict, key: str, where: str, n: int, default: Any = ...) -> 
     return tuple(float(v) for v in value)
 
 
+def _resting(spec: dict, where: str, name: str, poses) -> str:
+    """The `resting` field of a placement on the table: one of the object's resting poses, its first by
+    default; anything else is a one-line error naming the valid ones."""
+    valid = [r.name for r in poses]
+    resting = _require(spec, "resting", where, str, valid[0])
+    if resting not in valid:
+        raise SceneError(f"{where}.resting: {resting!r} is not a resting pose of {name}; valid: {', '.join(valid)}")
+    return resting
+
+
 def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
     """Validate a scene mapping; every error names the offending field and the valid choices."""
     if not isinstance(data, dict):
@@ -363,12 +370,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
             continue
         xy = _vector(spec, "xy", where, 2)
         yaw = float(_require(spec, "yaw", where, (int, float), 0.0))
-        valid_rest = [r.name for r in (CATALOGUE.get(name) or user_objects.load(name)).resting_poses]
-        resting = _require(spec, "resting", where, str, valid_rest[0])
-        if resting not in valid_rest:
-            raise SceneError(
-                f"{where}.resting: {resting!r} is not a resting pose of {name}; valid: {', '.join(valid_rest)}"
-            )
+        resting = _resting(spec, where, name, (CATALOGUE.get(name) or user_objects.load(name)).resting_poses)
         if name in BOARDS and abs(yaw) > BOARD_YAW_LIMIT + 1e-9:
             raise SceneError(
                 f"{where}.yaw: {np.degrees(yaw):.1f} deg is beyond +-60 deg of the marker's x axis, where slot "
@@ -387,10 +389,7 @@ def parse_scene(data: Any, source: str = "scene") -> SceneSpec:
         where = f"{source}.clutter.{name}"
         if name in objects:
             raise SceneError(f"{where}: {name} is already under objects; an object is a part or clutter, not both")
-        rests = [r.name for r in _user_object(name, where).resting_poses]
-        resting = _require(spec, "resting", where, str, rests[0])
-        if resting not in rests:
-            raise SceneError(f"{where}.resting: {resting!r} is not a resting pose of {name}; valid: {', '.join(rests)}")
+        resting = _resting(spec, where, name, _user_object(name, where).resting_poses)
         yaw = float(_require(spec, "yaw", where, (int, float), 0.0))
         clutter.append(Placement(name, _vector(spec, "xy", where, 2), yaw, resting))
     return SceneSpec(

@@ -19,22 +19,22 @@ from app.scene import SceneSpec
 from domains import pose as P
 from domains import user_objects
 from domains.buttons.catalogue import BOARDS, BUTTONS, slot_board
-from domains.meshes import board_files, board_visual_files, button_files, marker_files, surface_files
+from domains.meshes import board_visual_files, button_files, marker_files, surface_files
 from perception import lens
 from perception.camera import gl_view, look_at
 from perception.camera_backend import CameraFrame
 from skills.arm import Arm
 from skills.backend import PybulletRobot, RecordRobot
-from skills.collision import CollisionChecker
 from skills.gripper import Gripper
 from skills.ik import Kinematics
 from skills.motion import Motion
 from skills.robot_model import URDF_PATH
+from skills.shapes import camera_housing, collision_shape
 from skills.trajectory import CONTROL_DT
+from skills.world_model import WorldModel
 
 HOME_Q = np.array([0.0, -0.25, 2.2, 0.0, 1.2, 0.0])  # tucked over the base, clear of the camera's view
 PERCEIVE_Q = HOME_Q  # `perceive_pose`: no robot pixel over the workspace (tests/test_perceive_pose.py)
-CAMERA_BODY = (0.103, 0.039, 0.126)  # m, an Azure Kinect's housing: x across the image, y down, z along view
 SETTLE_SECONDS = 0.6
 BUTTON_FRICTION = 0.8
 
@@ -130,9 +130,9 @@ class Cell:
         for _ in range(int(SETTLE_SECONDS / CONTROL_DT)):
             self.step()
         self.camera_pose = look_at(self.scene.camera.eye, self.scene.camera.target)
-        self.camera_body = self._add_camera_body()
-        obstacles = {"table": self.table, "camera": self.camera_body, **self.bodies}
-        self.checker = CollisionChecker(self.arm, obstacles)
+        self.camera_body = camera_housing(c, self.camera_pose)
+        # what the robot plans against: the fixed cell from its calibration, the rest as perceived
+        self.model = WorldModel(kinematics, self.scene.table_size, self.scene.table_centre, self.camera_pose)
 
     def _add_marker(self, m) -> int:
         obj, png, _ = marker_files(m.id, m.size)
@@ -143,21 +143,9 @@ class Cell:
         pb.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.client)
         return body
 
-    def _add_camera_body(self) -> int:
-        """The camera as an obstacle: a collision-only box behind its optical centre (nothing to render,
-        so it never appears in its own image)."""
-        half = [v / 2 for v in CAMERA_BODY]
-        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=self.client)
-        centre = self.camera_pose @ P.make((0, 0, -CAMERA_BODY[2] / 2 - 0.005))
-        pos, quat = P.to_xyz_quat(centre)
-        return pb.createMultiBody(0, col, -1, pos, quat, physicsClientId=self.client)
-
     def _add_board(self, name: str, pose: np.ndarray) -> int:
         spec = BOARDS[name]
-        path = str(board_files(spec))
-        col = pb.createCollisionShape(
-            pb.GEOM_MESH, fileName=path, flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=self.client
-        )
+        col = collision_shape(self.client, name)
         vis = pb.createVisualShape(
             pb.GEOM_MESH, fileName=str(board_visual_files(spec)), rgbaColor=list(spec.rgba), physicsClientId=self.client
         )
@@ -168,13 +156,7 @@ class Cell:
 
     def _add_button(self, name: str, pose: np.ndarray) -> int:
         spec = BUTTONS[name]
-        col = pb.createCollisionShapeArray(
-            [pb.GEOM_CYLINDER] * len(spec.parts),
-            radii=[c.radius for c in spec.parts],
-            lengths=[c.length for c in spec.parts],
-            collisionFramePositions=[[0, 0, c.z] for c in spec.parts],
-            physicsClientId=self.client,
-        )
+        col = collision_shape(self.client, name)
         obj, png = button_files(spec)
         vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), rgbaColor=[1, 1, 1, 1], physicsClientId=self.client)
         pos, quat = P.to_xyz_quat(pose)
@@ -194,7 +176,7 @@ class Cell:
     def _add_part(self, spec, pose: np.ndarray) -> int:
         """A user's own object: a dynamic body whose collision shape is its mesh's convex hull (what
         pybullet gives any dynamic mesh), drawn with the mesh itself."""
-        col = pb.createCollisionShape(pb.GEOM_MESH, fileName=spec.mesh_file, physicsClientId=self.client)
+        col = collision_shape(self.client, spec.name)
         vis = pb.createVisualShape(
             pb.GEOM_MESH, fileName=spec.mesh_file, rgbaColor=list(spec.rgba), physicsClientId=self.client
         )
@@ -226,6 +208,8 @@ class Cell:
             self.step()
 
     def close(self) -> None:
+        if getattr(self, "model", None) is not None:
+            self.model.close()
         if self.client is not None and pb.isConnected(self.client):
             pb.disconnect(self.client)
         self.client = None
@@ -246,17 +230,6 @@ class Cell:
     def slot_pose(self, slot: str) -> np.ndarray:
         board = slot_board(slot)
         return board.slot_poses(self.pose(board.name))[slot]
-
-    def body_at(self, xyz: np.ndarray, within: float = 0.03) -> str | None:
-        """The object whose origin lies nearest `xyz`, if within `within` (m): what physically stands
-        where something is believed to be, so a move reaching for a misread part meets the thing that is
-        there (a look-alike) as a real arm would, not the part the belief names."""
-        best, name = within, None
-        for n in self.bodies:
-            d = float(np.linalg.norm(self.pose(n)[:3, 3] - np.asarray(xyz, float)))
-            if d < best:
-                best, name = d, n
-        return name
 
     def name_of(self, body: int | None) -> str | None:
         for name, b in self.bodies.items():

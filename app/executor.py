@@ -16,7 +16,7 @@ from app.faults import FaultInjector
 from app.inspection import apply_identities
 from app.scene import cell_region
 from domains import pose as P
-from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, seen_as, slot_board
+from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTTON, seen_as, slot_board
 from domains.learn import WORLD, Move
 from perception.plugin import Detection, Observation, Perception
 from perception.scene import MIN_HELD_WIDTH, SceneManager
@@ -71,6 +71,7 @@ def observe(cell: Cell, with_image: bool = True, believed_held: str | None = Non
     )
 
 
+HELD_READING = 0.03  # m: a reading this close to where the held part is believed is that part, in the hand
 MIN_RELEASE_OPENING = 0.002  # m: fingers that open less than this from the part's width are still on it
 OPEN_WIDTH = 2 * FINGER_STROKE  # m: the fingers' full opening
 JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
@@ -102,6 +103,8 @@ class CellExecutor:
     identities: dict = field(default_factory=dict)  # look-alike -> where it was put back once identified
     last_grasp_pose: np.ndarray | None = None  # the tool pose at the last closing that held a part
     set_down: str | None = None  # the reference of the guarded descent that last set the held part down
+    grip: tuple[str, np.ndarray] | None = None  # the held part's geometry and its believed pose in the tool frame
+    let_go: tuple[str, str, np.ndarray] | None = None  # (name, geometry, pose) of a part let go, until perceived
     _fresh: bool = False
     _state: frozenset = frozenset()
     _started: set = field(default_factory=set)
@@ -110,7 +113,7 @@ class CellExecutor:
     def observation(self, with_image: bool) -> Observation:
         if self.believed_held is not None and _wide_open(self.cell.backend.gripper_width()):
             # fingers wide open hold nothing, whatever the last release said (one that stuck and came free)
-            self.released, self.believed_held = self.believed_held, None
+            self.released, self.believed_held, self.grip = self.believed_held, None, None
         return observe(self.cell, with_image, self.believed_held)
 
     def go_to_perceive_pose(self) -> None:
@@ -133,9 +136,10 @@ class CellExecutor:
         if self.faults is not None and action:
             self.detections = self.faults.perception(action, self.detections, self.references.get(action))
         self.detections = apply_identities(self.detections, self.identities, obs.inventory)
+        self.let_go = None
         if self.believed_held is not None and obs.finger_width < MIN_HELD_WIDTH:
             self.events.append({"event": "lost grasp", "object": self.believed_held})
-            self.believed_held = None
+            self.believed_held, self.grip = None, None
             # The fingers closed on nothing: open them, so the next pick starts as it was taught.
             self.cell.backend.open_gripper()
             obs = self.observation(with_image=needs_image)
@@ -157,31 +161,52 @@ class CellExecutor:
         return None if board_pose is None else board.slot_poses(board_pose)[name]
 
     # -- acting -------------------------------------------------------------------------------
+    def believed_objects(self) -> dict[str, tuple[str, np.ndarray]]:
+        """Everything the robot believes stands in the cell: name -> (geometry, world pose), from the
+        last perception, with the part let go since then where the hand left it, and the part in the
+        hand where the grasp put it (a reading near it is that part, seen in the hand). A second
+        reading of one name is kept as `name (2)`: an obstacle like any other."""
+        in_hand = None
+        if self.believed_held is not None and self.grip is not None:
+            in_hand = self.cell.backend.tcp_pose() @ self.grip[1]
+        out: dict[str, tuple[str, np.ndarray]] = {}
+        for d in self.detections:
+            if in_hand is not None and np.linalg.norm(d.pose[:3, 3] - in_hand[:3, 3]) < HELD_READING:
+                continue
+            name = d.name or d.label
+            if name == self.believed_held and in_hand is not None:
+                continue  # its old place: it is in the hand now
+            key, k = name, 2
+            while key in out:
+                key, k = f"{name} ({k})", k + 1
+            out[key] = (d.label, d.pose)
+        if self.let_go is not None:
+            out[self.let_go[0]] = self.let_go[1:]
+        if in_hand is not None:
+            out[self.believed_held] = (self.grip[0], in_hand)
+        return out
+
     def checks(self, ref: str | None = None):
-        """The collision policy for a move: transits may touch nothing; the taught straight-line moves
-        may touch the part at hand (the reference, the board of a reference slot, and any button within
-        5 cm of the tool as the move starts: the one being grasped or just released), and a held part
-        may touch those and the table it is lifted from."""
-        held = self.cell.gripper.held
+        """The collision policy for a move, checked against the robot's world model (the fixed cell and
+        the believed objects, never the simulator's bodies): transits may touch nothing; the taught
+        straight-line moves may touch the part at hand (the reference, the board of a reference slot,
+        and any button believed within 5 cm of the tool as the move starts: the one being grasped or
+        just released), and a held part may touch those and the table it is lifted from."""
+        objects = self.believed_objects()
         near = {seen_as(ref)} if ref and ref != WORLD else set()
         tcp = self.cell.backend.tcp_pose()[:3, 3]
         near |= {b for b in (self.believed_held, self.released) if b}  # the part in hand or just let go
-        for b in BUTTONS:  # as perceived: the executor knows parts only through perception
-            pose = self.perceived_pose(b) if b in self.cell.bodies else None
-            if pose is not None and np.linalg.norm(pose[:3, 3] - tcp) < 0.05:
-                near.add(b)
-        # the fingers meet whatever stands where a part at hand is perceived: a look-alike read as the
-        # part is what they close on, as on a real cell, not an obstacle the belief never saw
-        for b in list(near):
-            pose = self.perceived_pose(b) if b in BUTTONS or b in BOARDS else None
-            there = None if pose is None else self.cell.body_at(pose[:3, 3])
-            if there is not None:
-                near.add(there)
+        for name, (geometry, pose) in objects.items():
+            if (geometry in BUTTONS or geometry == UNKNOWN_BUTTON) and np.linalg.norm(pose[:3, 3] - tcp) < 0.05:
+                near.add(name)
+        grip = None if self.grip is None else self.grip[1]
+        model = self.cell.model
+        model.sync(self.cell.backend.q(), self.cell.backend.gripper_width(), objects, self.believed_held, grip)
 
         def check(trajectory, linear: bool):
             if not linear:
-                return self.cell.checker.check(trajectory, held)
-            return self.cell.checker.check(trajectory, held, frozenset(near), frozenset(near | {"table"}))
+                return model.check(trajectory)
+            return model.check(trajectory, frozenset(near), frozenset(near | {"table"}))
 
         return check
 
@@ -307,7 +332,9 @@ class CellExecutor:
                     f"the fingers did not open: {opened * 1000:.1f} mm after the valve opened on "
                     f"{self.believed_held} held at {holding * 1000:.1f} mm"
                 )
-            self.released, self.believed_held = self.believed_held, None
+            if self.grip is not None:  # believed where the hand let it go until it is next perceived
+                self.let_go = (self.believed_held, self.grip[0], self.cell.backend.tcp_pose() @ self.grip[1])
+            self.released, self.believed_held, self.grip = self.believed_held, None, None
             return None
         grasp = self.cell.backend.close_gripper()
         if grasp.width < MIN_HELD_WIDTH:
@@ -319,4 +346,9 @@ class CellExecutor:
             return f"grasp missed: the fingers closed to {grasp.width * 1000:.1f} mm with nothing between them{stuck}"
         self.believed_held = expect
         self.last_grasp_pose = self.cell.backend.tcp_pose()
+        # where the part sits in the hand, as the robot can know it: its perceived pose before the
+        # grasp, seen from the tool as it closed (the world model carries it there)
+        part = self.perceived_pose(expect) if expect in BUTTONS or expect in BOARDS else None
+        label = next((d.label for d in self.detections if d.name == expect), expect)
+        self.grip = None if part is None else (label, P.inverse(self.last_grasp_pose) @ part)
         return None

@@ -1,8 +1,10 @@
 """Checking a trajectory against the world before it runs.
 
-The check runs in the live simulation: its state is saved, the arm (and the part it holds, carried at
-its current grasp) is placed at configurations sampled every 10 ms along the trajectory, distances to
-every other body are queried with a 5 mm margin, and the saved state is restored exactly. Nothing is
+The check runs in the pybullet client of the arm it is given, which in the cell is the robot's world
+model (`skills/world_model.py`: the fixed cell and what was perceived, never the simulator's bodies):
+its state is saved, the arm (and the part it holds, carried at its current grasp) is placed at
+configurations sampled every 10 ms along the trajectory, distances to every other body are queried
+with a 5 mm margin, and the saved state is restored exactly. Nothing is
 ever filtered out to make a motion pass, except pairs that touch by design: the robot's base on the
 table, the fingers around the part they hold, and - for the taught straight-line approach and retreat
 moves - the part being approached and whatever it sits in or on.

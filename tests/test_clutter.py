@@ -61,7 +61,7 @@ def test_bad_clutter_is_one_line(puck, clutter, message):
     assert "\n" not in str(err.value)
 
 
-def test_the_cell_sees_and_collides_with_clutter_and_the_task_still_runs(puck):
+def test_the_cell_sees_clutter_the_robot_does_not_know_and_the_task_still_runs(puck):
     spec = parse_scene(
         {
             "seed": 7,
@@ -81,10 +81,11 @@ def test_the_cell_sees_and_collides_with_clutter_and_the_task_still_runs(puck):
         assert puck not in observe(cell).inventory
         seen = cell.render(segmentation=True).segmentation == cell.bodies[puck]
         assert seen.sum() > 200  # in the camera's image, a yellow disc a robot could mistake
-        assert puck in cell.checker.bodies  # an obstacle for every motion
         goals = parse_goals(["is_button_in_slot(red_button, board3_slot2)"], spec.object_names)
         report = solve(cell, library.load(), goals, OraclePerception())
         moved = np.linalg.norm(cell.pose(puck)[:3, 3] - start)
+        # nothing perceived it, so the robot's world model never held it: it was not planned around
+        assert puck not in cell.model.checker.bodies and "red_button" in cell.model.checker.bodies
     assert report.success, report.status
     assert moved < 0.002  # the arm worked around it
 

@@ -23,8 +23,15 @@ def cell():
     c.close()
 
 
+def believe_truth(cell) -> None:
+    """The world model as an exact perception would leave it: every body where it is."""
+    objects = {n: (n, cell.pose(n)) for n in cell.bodies}
+    cell.model.sync(cell.backend.q(), cell.backend.gripper_width(), objects)
+
+
 def check_for(cell):
-    return lambda traj, linear: cell.checker.check(traj, cell.gripper.held)
+    believe_truth(cell)
+    return lambda traj, linear: cell.model.check(traj)
 
 
 def touched(cell, body) -> bool:
@@ -38,7 +45,8 @@ def test_a_board_in_the_path_is_flown_over_not_hit(cell):
     goal = P.make((0.45, 0.12, low), P.rot_z(np.pi / 2) @ DOWN)
     cell.motion.move_to(start, "start", check=check_for(cell))
     direct = cell.motion.plan_joint(goal, "goal")
-    assert cell.checker.check(direct, None) is not None  # the straight joint path would hit the board
+    believe_truth(cell)
+    assert cell.model.check(direct) is not None  # the straight joint path would hit the board
     hits = []
     original = cell.step
 
@@ -68,12 +76,29 @@ def test_the_camera_is_an_obstacle(cell):
         cell.motion.move_to(near_camera, "at the camera", check=check_for(cell))
 
 
-def test_check_restores_the_world_exactly(cell):
+def test_check_restores_the_model_and_leaves_the_world_alone(cell):
     q = cell.arm.q()
     button = cell.pose("red_button")
+    believe_truth(cell)
     traj = cell.motion.plan_joint(P.make((0.4, 0.1, 0.1), DOWN))
-    cell.checker.check(traj, None)
+    cell.model.check(traj)
     assert np.allclose(cell.arm.q(), q) and np.allclose(cell.pose("red_button"), button)
+    assert np.allclose(cell.model.arm.q(), q)
+
+
+def test_the_model_knows_only_what_it_is_told(cell):
+    """A body nobody perceived is no obstacle to the model; a body perceived elsewhere is one there."""
+    low = 0.028  # fingertips 16 mm above the table, below the board top at 20 mm
+    cell.motion.move_to(P.make((0.45, -0.12, low), P.rot_z(np.pi / 2) @ DOWN), "start", check=check_for(cell))
+    traj = cell.motion.plan_joint(P.make((0.45, 0.12, low), P.rot_z(np.pi / 2) @ DOWN), "across the board")
+    cell.model.sync(cell.backend.q(), cell.backend.gripper_width(), {})
+    assert cell.model.check(traj) is None  # the board was not perceived: nothing is in the way
+    moved = P.make((0.0, 0.30, 0.0)) @ cell.pose("board3")
+    cell.model.sync(cell.backend.q(), cell.backend.gripper_width(), {"board3": ("board3", moved)})
+    assert cell.model.check(traj) is None  # perceived 30 cm away: still not in the way
+    believe_truth(cell)
+    hit = cell.model.check(traj)
+    assert hit is not None and hit.body == "board3"
 
 
 def test_perceive_pose_leaves_the_workspace_free_of_robot_pixels(cell):

@@ -16,9 +16,12 @@ bench/decoys.py's untrained look-alike parts (a blue cap, a yellow puck, a grey 
 user objects by name) on the table of every scene, among the parts and a little around them, untold to the task:
 the results go to `solve_<perception>_clutter.json`, with a failure cause for a look-alike taken for a
 goal part and the share of episodes in which a look-alike ended more than 1 cm from where it lay (touched
-by the arm or a part; the cap, lying on its side, then rolls). The taught moves go down on whatever
-stands where the part at hand is perceived (app/executor.py), so a look-alike taken for the part is what
-the fingers meet, as on a real cell; transits are still checked against every body in the simulator.
+by the arm or a part; the cap, lying on its side, then rolls). Every motion is checked against the robot's world
+model (skills/world_model.py: the fixed cell and what was perceived), so a look-alike taken for the part
+is what the fingers meet, and an object nobody perceived is not avoided, as on a real cell. An insertion
+counts towards `insertion_after_pick` only when the pick before it held that part in truth; one made
+with something else in the hand (a look-alike picked as the part) is counted apart, in
+`insertions_after_a_false_pick`.
 """
 
 from __future__ import annotations
@@ -168,6 +171,7 @@ def episode(
         report = solve(cell, actions, goals, plugin)
         clutter_moved = {n: float(np.linalg.norm(cell.pose(n)[:3, 3] - xyz) * 1000) for n, xyz in clutter_start.items()}
     picks, inserts = [], []
+    truly_held: dict[str, bool] = {}  # button -> whether its last pick held it in truth
     for entry in report.log:
         if "truth" not in entry:
             continue
@@ -176,8 +180,11 @@ def episode(
         button = action.split("(")[1].split(",")[0]
         if kind.startswith(("pick_", "take_out_")):
             picks.append({"button": button, "ok": bool(entry["truth"])})
+            truly_held[button] = bool(entry["truth"])
         elif kind.startswith("insert_"):
-            inserts.append({"button": button, "ok": bool(entry["truth"])})
+            inserts.append(
+                {"button": button, "ok": bool(entry["truth"]), "after_true_pick": truly_held.get(button, True)}
+            )
     return {
         "seed": seed,
         "family": family,
@@ -228,7 +235,13 @@ def summarise(records: list[dict]) -> dict:
                 "task_success": _rate([r["success"] for r in rs]),
                 "pick_success": _rate([p["ok"] for p in picks]),
                 "pick_success_by_button": per_type,
-                "insertion_after_pick": _rate([i["ok"] for r in rs for i in r["inserts"]]),
+                # records before session 27 carry no `after_true_pick`: every insertion counted then
+                "insertion_after_pick": _rate(
+                    [i["ok"] for r in rs for i in r["inserts"] if i.get("after_true_pick", True)]
+                ),
+                "insertions_after_a_false_pick": sum(
+                    not i.get("after_true_pick", True) for r in rs for i in r["inserts"]
+                ),
                 "replans_mean": float(np.mean([r["replans"] for r in rs])),
                 "plan_s_mean": float(np.mean([r["plan_s"] for r in rs])),
                 "episode_wall_s_mean": float(np.mean([r["wall_s"] for r in rs])),

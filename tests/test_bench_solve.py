@@ -1,0 +1,40 @@
+"""The loop benchmark's figures from hand-made episode records: an insertion made with a look-alike in
+the hand (its pick failed in truth) is not an insertion after a pick."""
+
+from __future__ import annotations
+
+from bench.solve import summarise
+
+
+def _record(seed: int, picks: list[bool], inserts: list[tuple[bool, bool]]) -> dict:
+    return {
+        "seed": f"insert_one/{seed}/0",
+        "family": "insert_one",
+        "noise": 0.0,
+        "success": all(picks) and all(ok for ok, _ in inserts),
+        "status": "success",
+        "replans": 0,
+        "plan_s": 0.1,
+        "wall_s": 1.0,
+        "picks": [{"button": "red_button", "ok": ok} for ok in picks],
+        "inserts": [{"button": "red_button", "ok": ok, "after_true_pick": true} for ok, true in inserts],
+        "events": [],
+        "first_look": None,
+    }
+
+
+def test_an_insertion_with_a_look_alike_in_hand_is_counted_apart():
+    records = [
+        _record(0, [True], [(True, True)]),
+        _record(1, [False], [(False, False)]),  # the cap picked as the red button, then pushed at a slot
+        _record(2, [True], [(False, True)]),  # a true pick whose insertion jammed
+    ]
+    row = summarise(records)["noise_0/insert_one"]
+    assert row["insertion_after_pick"] == 0.5
+    assert row["insertions_after_a_false_pick"] == 1
+    assert abs(row["pick_success"] - 2 / 3) < 1e-9
+    old = [
+        {**r, "inserts": [{k: v for k, v in i.items() if k != "after_true_pick"} for i in r["inserts"]]}
+        for r in records
+    ]
+    assert abs(summarise(old)["noise_0/insert_one"]["insertion_after_pick"] - 1 / 3) < 1e-9  # records before it

@@ -30,4 +30,4 @@ def test_the_fingers_open_off_the_seated_head_at_line_pressure():
     record = episode(JOB, "posenet", str(CHECKPOINT))
     stuck = [e for e in record["events"] if e["event"] == "fingers stuck"]
     assert not stuck and record["success"], record["events"]
-    assert record["inserts"] == [{"button": "safety_button", "ok": True}]
+    assert record["inserts"] == [{"button": "safety_button", "ok": True, "after_true_pick": True}]

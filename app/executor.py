@@ -199,9 +199,9 @@ class CellExecutor:
         for name, (geometry, pose) in objects.items():
             if (geometry in BUTTONS or geometry == UNKNOWN_BUTTON) and np.linalg.norm(pose[:3, 3] - tcp) < 0.05:
                 near.add(name)
-        grip = None if self.grip is None else self.grip[1]
         model = self.cell.model
-        model.sync(self.cell.backend.q(), self.cell.backend.gripper_width(), objects, self.believed_held, grip)
+        held = self.believed_held if self.grip is not None else None  # carried only where the grasp put it
+        model.sync(self.cell.backend.q(), self.cell.backend.gripper_width(), objects, held)
 
         def check(trajectory, linear: bool):
             if not linear:

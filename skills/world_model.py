@@ -52,19 +52,16 @@ class WorldModel:
         finger_width: float,
         objects: Mapping[str, tuple[str, np.ndarray]],
         held: str | None = None,
-        grip: np.ndarray | None = None,
     ) -> None:
-        """Put the model's arm at the robot's joint angles and finger width, each object (name ->
-        (geometry, world pose)) where it is believed to be, and `held` at `grip` (its pose in the tool
-        frame) in the hand; bodies nothing is believed to be are parked out of reach."""
+        """Put the model's arm at the robot's joint angles and finger width and each object (name ->
+        (geometry, world pose)) where it is believed to be, `held` among them in the hand (the
+        executor places it from the grasp); bodies nothing is believed to be are parked out of reach."""
         c = self.client
         for j, v in zip(self.arm.joints, q, strict=True):
             pb.resetJointState(self.robot, j, float(v), physicsClientId=c)
         for j in self.arm.fingers:
             pb.resetJointState(self.robot, j, finger_width / 2, physicsClientId=c)
         objects = dict(objects)
-        if held is not None and grip is not None and held in objects:
-            objects[held] = (objects[held][0], self.arm.tcp_pose() @ grip)
         self.held = held if held in objects else None
         used: dict[str, int] = {}
         bodies = dict(self.fixed)

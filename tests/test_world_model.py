@@ -29,8 +29,8 @@ def test_the_part_in_hand_is_carried_by_the_model_and_left_where_it_was_let_go()
     with Cell(spec) as cell:
         sync = cell.model.sync
 
-        def recording(q, width, objects, held=None, grip=None):
-            sync(q, width, objects, held, grip)
+        def recording(q, width, objects, held=None):
+            sync(q, width, objects, held)
             assert np.allclose(cell.model.arm.q(), cell.backend.q())  # the model's arm is the robot's
             poses = {n: p[:3, 3].copy() for n, (_, p) in cell.model.objects.items()}
             view = (held, poses, cell.model.arm.tcp_pose()[:3, 3].copy(), cell.pose("red_button")[:3, 3].copy())

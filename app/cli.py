@@ -183,6 +183,9 @@ def cmd_solve(args) -> int:
         f"result: {report.status}, {report.replans} re-plan(s), {report.wall_seconds:.1f} s wall, "
         f"{report.sim_seconds:.1f} s simulated"
     )
+    if report.believed and not report.success:
+        missing = ", ".join(g for g, held in report.goals_in_truth.items() if not held)
+        print(f"the tree perceived every goal, but the simulator does not show {missing}")
     if args.tree_png:
         print(
             f"tree: {args.tree_png}" if Path(args.tree_png).exists() else "tree: PNG skipped (graphviz `dot` missing)"

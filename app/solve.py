@@ -53,6 +53,9 @@ class SolveReport:
     tree: str = ""
     # learned perception's table frame (from the markers) against simulator truth, judged by the supervisor
     table_error: dict | None = None
+    # the tree ended in success: every action's effects were perceived. With `success` false, perception
+    # believed what the simulator does not show (the one failure the loop cannot notice itself)
+    believed: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -195,8 +198,9 @@ def solve(
     final = executor.perceive()
     truth = truth_state(cell)
     in_truth = {str(g): g in truth for g in goals}
-    success = status == "success" and all(in_truth.values())
-    if status == "success" and not success:
+    believed = status == "success"
+    success = believed and all(in_truth.values())
+    if believed and not success:
         status = "failed"  # the tree believed it; the simulator does not show it
     report = SolveReport(
         table_error=_table_error(cell, perception),
@@ -221,6 +225,7 @@ def solve(
         events=executor.events,
         faults=faults.report() if faults is not None else [],
         tree=tree_text,
+        believed=believed,
     )
     if recorder is not None:
         recorder.finish(report)

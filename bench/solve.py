@@ -9,9 +9,10 @@ three slots), `slot_to_slot` (a small button moved from its slot to another). Ab
 one core here: the defaults (100 scenes at noise 0, 25 at each other level, 3 families) take about 80
 minutes on one worker; `--scenes 10 --noise-scenes 5` takes about 10. With `--perception posenet` (no noise levels:
 the network is the noise) the results go to `solve_posenet.json`, every failed episode is classified
-(missed detection, wrong class, pose error -> grasp miss, jam at insertion, perceived state has no
-plan, planning, pose error, other) from the
-first perception checked against simulator truth and the executor's events. `--clutter lookalikes` puts
+(missed detection, wrong class, pose error -> grasp miss, jam at insertion, effects perceived but not
+true, insertion failed and seen, perceived state has no plan, planning, pose error, other) from the first
+perception checked against simulator truth and the executor's events; `believed_not_true` counts the
+episodes whose tree ended believing its goals while the truth judge failed them. `--clutter lookalikes` puts
 bench/decoys.py's untrained look-alike parts (a blue cap, a yellow puck, a grey plate; or `--clutter`
 user objects by name) on the table of every scene, among the parts and a little around them, untold to the task:
 the results go to `solve_<perception>_clutter.json`, with a failure cause for a look-alike taken for a
@@ -131,6 +132,10 @@ def classify(record: dict) -> str | None:
         return "jam at insertion"
     if "fingers stuck" in events:
         return "fingers stuck at release"
+    if record.get("believed"):  # the tree saw every effect; the truth judge did not (records since session 28)
+        return "effects perceived, not true"
+    if any(not i["ok"] for i in record["inserts"]):
+        return "insertion failed, seen"
     if record["status"] == "unsolvable" and record.get("first_look"):
         # the same seeded tasks all plan from simulator truth (the oracle run), so here the perceived
         # start state is what has no plan: a button seen lying down or in the wrong place
@@ -192,6 +197,7 @@ def episode(
         "goals": goal_texts,
         "success": report.success,
         "status": report.status,
+        "believed": report.believed,
         "replans": report.replans,
         "plan_s": float(sum(report.plan_seconds)),
         "wall_s": report.wall_seconds,
@@ -242,6 +248,8 @@ def summarise(records: list[dict]) -> dict:
                 "insertions_after_a_false_pick": sum(
                     not i.get("after_true_pick", True) for r in rs for i in r["inserts"]
                 ),
+                # episodes whose tree ended believing its goals while the truth judge failed them
+                "believed_not_true": sum(bool(r.get("believed")) and not r["success"] for r in rs),
                 "replans_mean": float(np.mean([r["replans"] for r in rs])),
                 "plan_s_mean": float(np.mean([r["plan_s"] for r in rs])),
                 "episode_wall_s_mean": float(np.mean([r["wall_s"] for r in rs])),

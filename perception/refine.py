@@ -65,6 +65,17 @@ PART_RADIUS_M = 0.04  # every button's model points lie within this of its frame
 # standing clear of the true board and lost it)
 OCCLUDER_FIT_PX = 2.0
 MIN_IN_FRAME = 0.25  # a pose with fewer of its edge points in the image is not judged (costs the truncation)
+# A button tipped in its hole rather than seated (`EdgeAligner.tipped`): the opening fingers once walked
+# the safety button 6 mm up its hole and tipped it 37 degrees (bench/solve insert_one seed 67), and the
+# slot rule read it seated. Its head is searched over tilts about every horizontal axis (TIPPED_TILTS x
+# TIPPED_DIRECTIONS), the centre raised by TIPPED_RISES and slid over a lateral grid, then refined.
+TIPPED_TILTS = np.radians(np.arange(8.0, 57.0, 4.0))
+TIPPED_DIRECTIONS = np.radians(np.arange(0.0, 360.0, 15.0))
+TIPPED_RISES = np.arange(0.002, 0.0141, 0.003)  # m, the centre above its seated height
+TIPPED_REACH, TIPPED_STEP = 0.010, 0.0025  # m, the lateral grid about the seat
+# the refinement about the coarse best: (half-range, step) of tilt and direction (rad) and of each
+# coordinate of the centre (m)
+TIPPED_FINE = ((np.radians(3.0), np.radians(1.0)), (np.radians(8.0), np.radians(2.0)), (0.0015, 0.0005))
 
 
 def edge_field(image_rgb: np.ndarray) -> np.ndarray:
@@ -359,6 +370,12 @@ def _with_rotation(pose: np.ndarray, R: np.ndarray) -> np.ndarray:
     return out
 
 
+def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """The rotation by `angle` about the unit `axis` (Rodrigues)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
 class EdgeAligner:
     """Edge alignment in one image, for the support prior to call on each part it puts on the table."""
 
@@ -580,20 +597,80 @@ class EdgeAligner:
         steps = np.arange(-turn_reach, turn_reach + 1e-12, turn_step)
         rotations = np.concatenate([_turns(R, steps) for R in starts])
         local = np.repeat(np.stack([np.resize(o, (n, 3)) for o in outlines]), len(steps), axis=0)
-        A, b = self.T_cam_table[:3, :3], self.T_cam_table[:3, 3]
-        cam = ((A @ rotations) @ local.transpose(0, 2, 1) + (A @ pose[:3, 3] + b)[:, None]).astype(np.float32)
         grid = np.arange(-reach, reach + 1e-12, step)
         x, y = np.meshgrid(grid, grid, indexing="ij")
-        shift = (np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)]) @ A.T).astype(np.float32)
-        h, w = self.field.shape
-        K = self.K
-        values = _mean_distances(
-            cam, shift, self.padded, w, h, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
-        )
+        offsets = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+        values = self._outline_costs(local, rotations, pose[:3, 3], offsets)
         t, m = np.unravel_index(int(np.argmin(values)), values.shape)
         best = _with_rotation(pose, rotations[t])
-        best[:3, 3] = pose[:3, 3] + shift[m] @ A  # back from the camera frame: A is a rotation
+        best[:3, 3] = pose[:3, 3] + offsets[m]
         return best
+
+    def _outline_costs(
+        self, local: np.ndarray, rotations: np.ndarray, centre: np.ndarray, offsets: np.ndarray
+    ) -> np.ndarray:
+        """Mean edge distance of every candidate in one compiled call: outline `local[i]` (points,
+        one length for all) turned by `rotations[i]` about `centre`, moved by each of the `offsets`
+        (table frame); -> (rotations, offsets). Where each rotation shows its own outline, unlike
+        `_costs`, which turns one."""
+        A, b = self.T_cam_table[:3, :3], self.T_cam_table[:3, 3]
+        cam = ((A @ rotations) @ local.transpose(0, 2, 1) + (A @ centre + b)[:, None]).astype(np.float32)
+        shift = (offsets @ A.T).astype(np.float32)
+        h, w = self.field.shape
+        K = self.K
+        return _mean_distances(
+            cam, shift, self.padded, w, h, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
+        )
+
+    def tipped(self, label: str, seat: np.ndarray) -> tuple[np.ndarray, float]:
+        """The best pose of button `label` tipped in the hole whose seated pose is `seat` (table frame),
+        by its head outline (`_button_points`, as `head_cost` scores it): (pose, mean edge px). The head
+        is a solid of revolution, so its turn about its own axis is not searched. Every candidate goes
+        into one compiled call a stage (`_outline_costs`)."""
+        model = _body(label)
+
+        def tilted(R0: np.ndarray, tilts, directions) -> np.ndarray:
+            axes = np.stack([np.cos(directions), np.sin(directions), np.zeros_like(directions)], axis=1)
+            out = [_axis_angle(a, t) @ R0 for t in tilts for a in axes]
+            return np.stack(out)
+
+        def stage(rotations: np.ndarray, centre: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, float]:
+            outlines = []
+            for R in rotations:
+                start = _with_rotation(seat, R)
+                start[:3, 3] = centre
+                outline = _button_points(model, start, self.camera)
+                seen = self.visible(outline, start) if self.occluders else np.ones(len(outline), bool)
+                outlines.append(outline[seen] if seen.any() else outline)
+            n = max(len(o) for o in outlines)
+            local = np.stack([np.resize(o, (n, 3)) for o in outlines])
+            values = self._outline_costs(local, rotations, centre, offsets)
+            r, m = np.unravel_index(int(np.argmin(values)), values.shape)
+            best = _with_rotation(seat, rotations[r])
+            best[:3, 3] = centre + offsets[m]
+            return best, float(values[r, m])
+
+        lateral = np.arange(-TIPPED_REACH, TIPPED_REACH + 1e-12, TIPPED_STEP)
+        x, y, z = np.meshgrid(lateral, lateral, TIPPED_RISES, indexing="ij")
+        coarse, _ = stage(
+            tilted(seat[:3, :3], TIPPED_TILTS, TIPPED_DIRECTIONS),
+            seat[:3, 3],
+            np.column_stack([x.ravel(), y.ravel(), z.ravel()]),
+        )
+        (tilt_reach, tilt_step), (turn_reach, turn_step), (reach, step) = TIPPED_FINE
+        axis = np.cross([0.0, 0.0, 1.0], coarse[:3, 2])
+        tilt = math.asin(min(1.0, float(np.linalg.norm(axis))))
+        heading = math.atan2(axis[1], axis[0])
+        tilts = tilt + np.arange(-tilt_reach, tilt_reach + 1e-12, tilt_step)
+        headings = heading + np.arange(-turn_reach, turn_reach + 1e-12, turn_step)
+        grid = np.arange(-reach, reach + 1e-12, step)
+        x, y, z = np.meshgrid(grid, grid, grid, indexing="ij")
+        fine, _ = stage(
+            tilted(seat[:3, :3], tilts[tilts > 0], headings),
+            coarse[:3, 3],
+            np.column_stack([x.ravel(), y.ravel(), z.ravel()]),
+        )
+        return fine, self.head_cost(label, fine)
 
     def _note(self, label, pose, moved, before, after) -> np.ndarray:
         shift = float(np.linalg.norm(moved[:3, 3] - pose[:3, 3]) * 1000)

@@ -38,3 +38,15 @@ def test_an_insertion_with_a_look_alike_in_hand_is_counted_apart():
         for r in records
     ]
     assert abs(summarise(old)["noise_0/insert_one"]["insertion_after_pick"] - 1 / 3) < 1e-9  # records before it
+
+
+def test_an_insertion_the_tree_believed_is_told_from_one_it_saw_fail():
+    from bench.solve import classify
+
+    seen = {**_record(3, [True], [(False, True)]), "success": False, "status": "unsolvable", "believed": False}
+    believed = {**_record(4, [True], [(False, True)]), "success": False, "status": "failed", "believed": True}
+    assert classify(seen) == "insertion failed, seen"
+    assert classify(believed) == "effects perceived, not true"
+    row = summarise([seen, believed, _record(5, [True], [(True, True)])])["noise_0/insert_one"]
+    assert row["believed_not_true"] == 1
+    assert row["failure_causes"] == {"insertion failed, seen": 1, "effects perceived, not true": 1}

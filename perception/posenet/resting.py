@@ -56,6 +56,13 @@ SIZE_TRY_PX = 1.0  # the other size is placed in full only where, unsearched, it
 BOARD_PICK_MARGIN_PX = 1.0
 SAME_HEAD_MARGIN_PX = 1.0  # px by which another reading of the one safety head must fit better (`_one_large_button`)
 SEATED_HEIGHT_MARGIN_PX = 0.1  # px by which a button's head must fit better at a slot's height (`_in_unseen_board`)
+# px: a button the slot rule seats whose head outline fits the image worse than this there is doubted,
+# and searched for tipped in its hole (`_tipped_in_slot`). In held-out loaded cell scenes (every button
+# in a slot, seeds 0-35) the 115 truly seated heads fitted 0.03-0.33 px (red and safety) and 0.92-1.25
+# (the arrow, whose black face has no rim edge); five buttons tipped 29-53 degrees in their holes there
+# and read seated fitted 2.58-4.18, and seed 67's safety button 4.87
+SEAT_DOUBT_PX = 1.8
+TIPPED_MARGIN_PX = 0.5  # px by which the tipped head must fit better than the seated one to replace it
 STANDING = ("upright", "seated", "on_board")  # the resting hypotheses of a button standing on its foot
 # px: a button standing on a board's top beside a hole must fit its edges this well to be taken so (on
 # the near AR validation split two safety buttons by boards fitted at 4-5 px were stood on them)
@@ -312,10 +319,41 @@ def _place(
     if chosen is None and seated is None and rest.name == "upright":
         chosen = aligner.button(label, pose)
     if chosen is None:
-        return pose
+        chosen = pose
+    if seated is not None and _at_seat(chosen, seated):
+        return _tipped_in_slot(aligner, label, chosen)
     if unseen and chosen[2, 2] >= 0.99 and abs(chosen[2, 3] - on_table[2, 3]) < 1e-6:
         return _in_unseen_board(aligner, label, chosen, T_table_cam, unseen)
     return chosen
+
+
+def _at_seat(pose: np.ndarray, seated: np.ndarray) -> bool:
+    """Whether the chosen pose is the slot's seated pose (or its fit, a few mm along the board)."""
+    return bool(pose[:3, 2] @ seated[:3, 2] > 0.99 and abs(pose[2, 3] - seated[2, 3]) < 1e-3)
+
+
+def _tipped_in_slot(aligner, label: str, seat: np.ndarray) -> np.ndarray:
+    """A seated button checked against its head's outline: a head that does not fit where the slot
+    holds it (SEAT_DOUBT_PX) is searched tipped in the hole (`EdgeAligner.tipped`), and that pose wins
+    where it fits better by TIPPED_MARGIN_PX. The slot rule seats every button standing over a slot,
+    and one the opening fingers had walked 6 mm up and tipped 37 degrees read seated, so the tree
+    believed an insertion the simulator did not show (bench/solve insert_one seed 67). Tipped, it is in
+    no slot and stands on no table: the scene manager gives it no place, and the insertion's effects
+    fail to show, as they should. The tilt is read well (39 degrees there); which way it leans less so
+    (a tilted circle's outline reads alike leaning towards the camera or away), which the seated test
+    does not need."""
+    seated_px = aligner.head_cost(label, seat)
+    if seated_px <= SEAT_DOUBT_PX:
+        return seat
+    tipped, tipped_px = aligner.tipped(label, seat)
+    aligner.log.append(
+        {
+            "label": label,
+            "seat_px": {"seated": round(seated_px, 3), "tipped": round(tipped_px, 3)},
+            "tilt_deg": round(float(np.degrees(np.arccos(np.clip(tipped[2, 2], -1.0, 1.0)))), 1),
+        }
+    )
+    return tipped if tipped_px < seated_px - TIPPED_MARGIN_PX else seat
 
 
 def _in_unseen_board(aligner, label: str, pose: np.ndarray, T_table_cam: np.ndarray, unseen: tuple) -> np.ndarray:

@@ -12,7 +12,8 @@ Both are then scored by `bench/posenet.py`'s held-out cell scenes (seeds 5000 + 
 and a distorting lens) and on each dataset's held-out images (AR: the test split, backgrounds unseen;
 renders: the validation scenes; `--val-images` of each), so each gap reads both ways. A finished arm
 (`RUN/model.pt` and `RUN/arm.json` with the same settings) is not trained again. About 2 x 10 + 6
-minutes for the defaults on two cores.
+minutes for the defaults on two cores; with `--init` and `--workers 2`, 37 (session 28: two arms of 11-13
+minutes' training and tilt calibration, three nets scored).
 """
 
 from __future__ import annotations

@@ -18,6 +18,7 @@ from functools import cache
 import cv2
 import numba
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from domains import catalogues
 from domains import pose as P
@@ -370,12 +371,6 @@ def _with_rotation(pose: np.ndarray, R: np.ndarray) -> np.ndarray:
     return out
 
 
-def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
-    """The rotation by `angle` about the unit `axis` (Rodrigues)."""
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
-
-
 class EdgeAligner:
     """Edge alignment in one image, for the support prior to call on each part it puts on the table."""
 
@@ -631,8 +626,7 @@ class EdgeAligner:
 
         def tilted(R0: np.ndarray, tilts, directions) -> np.ndarray:
             axes = np.stack([np.cos(directions), np.sin(directions), np.zeros_like(directions)], axis=1)
-            out = [_axis_angle(a, t) @ R0 for t in tilts for a in axes]
-            return np.stack(out)
+            return Rotation.from_rotvec((tilts[:, None, None] * axes[None]).reshape(-1, 3)).as_matrix() @ R0
 
         def stage(rotations: np.ndarray, centre: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, float]:
             outlines = []

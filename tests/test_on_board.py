@@ -8,14 +8,13 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from app.cell import Cell
-from app.scene import Placement, SceneSpec
+from app.scene import Placement
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS
 from perception.posenet import resting
 from perception.posenet.resting import prior_poses
 from perception.refine import EdgeAligner
-from tests.views import error_mm
+from tests.views import error_mm, table_view
 
 PLACED = (
     Placement("board3", (0.46, -0.12), -np.pi / 2 + 0.1, "flat"),
@@ -23,19 +22,18 @@ PLACED = (
 )
 
 
+def _on_top(cell) -> None:
+    """The arrow moved onto board3's top, 12 mm along the board from slot 3's hole."""
+    board = cell.pose("board3")
+    top = BOARDS["board3"].slot_offsets()["board3_slot3"][:3, 3] + [-0.012, 0.0, 0.0]
+    standing = board @ P.make((*top[:2], BOARDS["board3"].size[2] / 2 + BUTTONS["arrow_button"].height / 2))
+    pos, quat = P.to_xyz_quat(standing)
+    pb.resetBasePositionAndOrientation(cell.bodies["arrow_button"], pos, quat, physicsClientId=cell.client)
+
+
 @pytest.fixture(scope="module")
 def scene():
-    """The arrow moved onto board3's top, 12 mm along the board from slot 3's hole."""
-    with Cell(SceneSpec(seed=0, placements=PLACED)) as cell:
-        board = cell.pose("board3")
-        top = BOARDS["board3"].slot_offsets()["board3_slot3"][:3, 3] + [-0.012, 0.0, 0.0]
-        standing = board @ P.make((*top[:2], BOARDS["board3"].size[2] / 2 + BUTTONS["arrow_button"].height / 2))
-        pos, quat = P.to_xyz_quat(standing)
-        pb.resetBasePositionAndOrientation(cell.bodies["arrow_button"], pos, quat, physicsClientId=cell.client)
-        T_cam_table = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
-        to_table = np.linalg.inv(cell.marker_pose())
-        truth = {n: to_table @ cell.pose(n) for n in ("board3", "arrow_button")}
-        yield cell.render().rgb, cell.scene.camera.intrinsics.K, T_cam_table, truth
+    return table_view(PLACED, arrange=_on_top)
 
 
 def _placed(scene):

@@ -9,15 +9,15 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from app.cell import Cell
-from app.scene import Placement, SceneSpec
+from app.scene import Placement
 from domains import pose as P
-from domains.buttons.catalogue import BUTTONS
+from domains.buttons.catalogue import BOARDS, BUTTONS
 from perception.plugin import Detection
 from perception.posenet import resting
 from perception.posenet.resting import prior_poses
 from perception.refine import EdgeAligner
 from perception.scene import SceneManager
+from tests.views import table_view
 
 BUTTON, SLOT = "safety_button", "board3_slot2"
 PLACED = (
@@ -27,34 +27,27 @@ PLACED = (
 TILT, RISE = np.radians(35.0), 0.007  # as seed 67's: 37 degrees, the centre 7 mm above its seat
 
 
-def _view(tipped: bool):
-    with Cell(SceneSpec(seed=0, placements=PLACED)) as cell:
-        if tipped:
-            seat = cell.pose(BUTTON)
-            lean = P.make(seat[:3, 3] + [0.0, 0.0, RISE], P.rot_x(TILT) @ seat[:3, :3])
-            pos, quat = P.to_xyz_quat(lean)
-            pb.resetBasePositionAndOrientation(cell.bodies[BUTTON], pos, quat, physicsClientId=cell.client)
-        T_cam_table = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
-        to_table = np.linalg.inv(cell.marker_pose())
-        truth = {n: to_table @ cell.pose(n) for n in ("board3", BUTTON)}
-        slot = to_table @ cell.slot_pose(SLOT)
-        return cell.render().rgb, cell.scene.camera.intrinsics.K, T_cam_table, truth, slot
+def _tip(cell) -> None:
+    seat = cell.pose(BUTTON)
+    lean = P.make(seat[:3, 3] + [0.0, 0.0, RISE], P.rot_x(TILT) @ seat[:3, :3])
+    pos, quat = P.to_xyz_quat(lean)
+    pb.resetBasePositionAndOrientation(cell.bodies[BUTTON], pos, quat, physicsClientId=cell.client)
 
 
 @pytest.fixture(scope="module")
 def tipped():
-    return _view(True)
+    return table_view(PLACED, arrange=_tip)
 
 
 @pytest.fixture(scope="module")
 def seated():
-    return _view(False)
+    return table_view(PLACED)
 
 
 def _read(view):
     """The support prior with edge alignment on a network reading 2 mm off the button's true centre,
     upright (the network rates tilt poorly): the pose it settles on and the scene manager's slot atoms."""
-    image, K, T_cam_table, truth, _ = view
+    image, K, T_cam_table, truth = view
     upright = P.make(truth[BUTTON][:3, 3] + [0.002, -0.001, 0.0], np.eye(3))
     aligner = EdgeAligner(image, K, T_cam_table)
     _, out = prior_poses(
@@ -84,4 +77,5 @@ def test_a_seated_button_stays_seated(seated):
     pose, in_slot, aligner = _read(seated)
     assert in_slot == {f"is_button_in_slot({BUTTON}, {SLOT})"}, aligner.log
     assert not any("seat_px" in e for e in aligner.log)  # its head fits the seat: never doubted
-    assert np.linalg.norm(pose[:3, 3] - BUTTONS[BUTTON].seated_pose(seated[4])[:3, 3]) < 0.002
+    slot = BOARDS["board3"].slot_poses(seated[3]["board3"])[SLOT]  # table frame, as the cell's slot_pose
+    assert np.linalg.norm(pose[:3, 3] - BUTTONS[BUTTON].seated_pose(slot)[:3, 3]) < 0.002

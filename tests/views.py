@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 
-def table_view(placements, camera=None) -> tuple:
+def table_view(placements, camera=None, arrange=None) -> tuple:
     """The cell camera's image of a scene with these placements: (rgb, K, camera-to-table transform,
     each placed object's true pose in the table frame), what edge-alignment tests hold a guess against.
-    `camera`: an `app.scene.CameraSpec` in its place (a near view, say)."""
+    `camera`: an `app.scene.CameraSpec` in its place (a near view, say). `arrange(cell)`: moves parts
+    where no placement can put them (on a board's top, tipped in a hole) before the image is taken."""
     import numpy as np
 
     from app.cell import Cell
@@ -14,6 +15,8 @@ def table_view(placements, camera=None) -> tuple:
 
     placements = tuple(placements)
     with Cell(SceneSpec(seed=0, placements=placements, camera=camera or CameraSpec())) as cell:
+        if arrange is not None:
+            arrange(cell)
         T_cam_table = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
         to_table = np.linalg.inv(cell.marker_pose())
         truth = {p.name: to_table @ cell.pose(p.name) for p in placements}

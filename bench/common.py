@@ -245,7 +245,8 @@ def trained_net(run: Path) -> tuple[Path, dict]:
 
 def score_arms(nets: dict[str, tuple[Path, dict]], tests: dict[str, Path], images: int) -> dict:
     """Each arm's checkpoint on the test split of each test dataset (`images` of it): AP, AD-S and
-    ADD-S averages (raw, prior, edges) and false positives per image at the acting score."""
+    ADD-S averages (raw, prior, edges) and false positives per image at the acting score, as the network
+    reads them and after the acting path."""
     import tempfile
 
     from perception.posenet.evaluate import VARIANTS, evaluate
@@ -261,6 +262,8 @@ def score_arms(nets: dict[str, tuple[Path, dict]], tests: dict[str, Path], image
                     "images": m["images"],
                     "false_positives_per_image": m["false_positives_per_image"],
                     "false_positives_per_image_as": m["false_positives_per_image_as"],
+                    "false_positives_per_image_acting": m["false_positives_per_image_acting"],
+                    "false_positives_per_image_acting_as": m["false_positives_per_image_acting_as"],
                     "at_score": m["false_positives_at_score"],
                     **{k: m[k]["average"] for k in VARIANTS},
                 }
@@ -279,6 +282,7 @@ def print_arms(arms: dict, tests) -> None:
                 f"{arm:10s} {where:18s}: AP {f(e['raw']['ap'], '.3f')}  AD-S edges {f(e['edges']['ads_mm'], '.2f')} mm"
                 f"  ADD-S edges {f(e['edges']['adds_correct'], '.1f', 100)} %  FP/image "
                 f"{f(e['false_positives_per_image'], '.2f')}"
+                f" (acting {f(e.get('false_positives_per_image_acting'), '.2f')})"
             )
 
 

@@ -125,6 +125,7 @@ def picture(data: Path, split: str, checkpoint: str, index: int, path: Path) -> 
         shown = [
             PoseDetection(lb, d.score, d.box, (f.T_cam_table @ T)[:3, :3], (f.T_cam_table @ T)[:3, 3])
             for lb, d, T in zip(lbs, dets, poses, strict=True)
+            if lb is not None
         ]
         img = draw_detections(rgb, f.K, shown, sizes, truth=truth)
         boxes = np.array([d.box for d in dets])

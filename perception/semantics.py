@@ -198,7 +198,7 @@ def network_located(predictor, frame, variants=("edges",)) -> dict[str, list]:
         aligner = EdgeAligner(rgb, frame.K, frame.T_cam_table) if v == "edges" else None
         labels, poses = table_poses(predictor, dets, frame.T_cam_table, aligner=aligner)
         labels, poses = read_faces(labels, poses, frame.T_cam_table, image=rgb, K=frame.K)
-        out[v] = [(lb, d.score, T) for lb, d, T in zip(labels, dets, poses, strict=True)]
+        out[v] = [(lb, d.score, T) for lb, d, T in zip(labels, dets, poses, strict=True) if lb is not None]
     return out
 
 

@@ -122,8 +122,9 @@ def test_a_weak_detection_of_the_other_board_does_not_hide_it(scene):
 
 
 def test_a_look_alike_whose_face_is_beyond_the_image_edge_is_unknown():
-    """A red button standing 0.5 m in front of the camera; a blank image: its face is read as nothing,
-    so the network's label stands while the face is in the image, and not once the face has left it."""
+    """A red button standing 0.5 m in front of the camera; a blank image: while the face is in the image
+    it is read and shows no design, so no look-alike is there (None: not a part); once the face has left
+    the image it is not read, and the part is `unknown_button`."""
     K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
     image = np.full((480, 640, 3), 128, np.uint8)
     # the camera looks down along -z of the table; table frame = camera frame turned to face it
@@ -131,7 +132,7 @@ def test_a_look_alike_whose_face_is_beyond_the_image_edge_is_unknown():
     spec = BUTTONS["red_button"]
     inside = P.make((0.0, 0.0, spec.height / 2))
     beyond = P.make((0.5 * 640 / 600 * 0.5 + 0.004, 0.0, spec.height / 2))  # face centre past the right edge
-    for pose, expected in ((inside, "red_button"), (beyond, "unknown_button")):
+    for pose, expected in ((inside, None), (beyond, "unknown_button")):
         px = face_px_in_frame(T_cam_table @ pose, spec.face_centre, spec.head.radius, K, image.shape[:2])
         labels, _ = read_faces(["red_button"], [pose], T_cam_table, image=image, K=K)
         assert labels == [expected], (expected, px)

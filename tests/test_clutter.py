@@ -6,30 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import trimesh
 
 from app.cell import Cell
 from app.executor import observe
 from app.scene import SceneError, load_scene, parse_scene, random_scene
 from app.solve import parse_goals, solve
-from domains import library, user_objects
+from domains import library
 from domains.atoms import VocabularyError
 from perception.oracle import OraclePerception
-
-PUCK_YELLOW = (0.9, 0.75, 0.1, 1.0)  # the safety button's yellow
-
-
-@pytest.fixture(scope="module")
-def puck(tmp_path_factory):
-    """A yellow puck the size of the safety button's head, no design on its face: a look-alike."""
-    root = tmp_path_factory.mktemp("clutter")
-    stl = root / "puck.stl"
-    trimesh.creation.cylinder(radius=0.02, height=0.014, sections=48).export(stl)
-    mp = pytest.MonkeyPatch()
-    mp.setenv("TEACHCELL_OBJECTS", str(root / "catalogue"))
-    user_objects.add_object("puck_yellow", stl, "m", symmetry="z", rgba=PUCK_YELLOW)
-    yield "puck_yellow"
-    mp.undo()
 
 
 def test_clutter_leaves_the_seeds_parts_alone_and_round_trips(puck, tmp_path):
@@ -50,7 +34,7 @@ def test_clutter_leaves_the_seeds_parts_alone_and_round_trips(puck, tmp_path):
 @pytest.mark.parametrize(
     ("clutter", "message"),
     [
-        ({"cap_blue": {"xy": [0.4, 0.0]}}, "'cap_blue' is not a user object"),
+        ({"mug_green": {"xy": [0.4, 0.0]}}, "'mug_green' is not a user object"),
         ({"puck_yellow": {"xy": [0.4]}}, "clutter.puck_yellow.xy: expected a list of 2 numbers"),
         ({"puck_yellow": {"xy": [0.4, 0.0], "resting": "side"}}, "'side' is not a resting pose of puck_yellow"),
     ],

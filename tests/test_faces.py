@@ -80,3 +80,20 @@ def test_a_face_the_image_edge_cuts_is_read_from_the_part_inside(faces, kept):
             assert reading is not None and reading.design == name and reading.confident(), reading
         else:
             assert reading is None
+
+
+def test_a_reading_whose_face_shows_no_design_is_not_a_part(cap):
+    """A blue cap lying on its side, read as a standing red button (bench/solve.py beside the
+    look-alikes: it outscored the real red button in 3 of 40 first looks): where that pose puts the
+    face the image shows no design, so nothing is there to act on; the real red button beside it keeps
+    its name."""
+    from domains import user_objects
+    from tests.views import table_view
+
+    rest = max(user_objects.load(cap).resting_poses, key=lambda r: r.probability).name
+    placed = (Placement("red_button", (0.40, 0.10), 0.3, "upright"),)
+    image, K, T_cam_table, truth = table_view(placed, clutter=(Placement(cap, (0.42, -0.06), 0.8, rest),))
+    at_cap = truth["red_button"].copy()
+    at_cap[:2, 3] = truth[cap][:2, 3]  # standing where the cap lies, the head at a red button's height
+    labels, _ = read_faces(["red_button", "red_button"], [at_cap, truth["red_button"]], T_cam_table, image=image, K=K)
+    assert labels == [None, "red_button"]

@@ -2,7 +2,9 @@
 look-alike (a red button cut by the image's edge reads as a safety button, and the size test renames a
 cut part only by a wide margin), placed as `unknown_button` where it stands, for its face to name. A
 second reading over the same safety button, a held one, or one without the inventory keeps its name; of
-two readings of the one head, the stronger takes the pose that fits the image better."""
+two readings of the one head, the stronger takes the pose that fits the image better; and of two readings
+apart, one on a yellow puck the size of the safety head, the one that fits the image as a standing safety
+button holds the name, whichever the network scored higher."""
 
 from __future__ import annotations
 
@@ -92,3 +94,22 @@ def test_readings_of_the_one_head_that_fit_alike_keep_their_poses(scene):
     labels, out, truth = _same_head(scene, 0.0003)  # 0.3 mm: neither fits better by the margin
     assert P.error(out[0], truth)[0] > 0.0002
     assert P.error(out[1], truth)[0] < 1e-6
+
+
+@pytest.mark.parametrize("puck_first", [True, False])
+def test_of_two_safety_readings_apart_the_one_that_fits_as_the_button_holds_its_name(puck, puck_first):
+    """bench/solve.py beside the look-alikes: the yellow puck, read as the safety button more strongly
+    than the button itself, took its name in 16 of 40 `three` scenes' first looks."""
+    from domains import user_objects
+
+    rest = max(user_objects.load(puck).resting_poses, key=lambda r: r.probability).name
+    scene = table_view(PLACED, clutter=(Placement(puck, (0.36, 0.05), 0.0, rest),))
+    truth = scene[3]
+    at_puck = truth[puck].copy()
+    at_puck[2, 3] = truth["safety_button"][2, 3]  # read standing, with the head at its height above the puck
+    readings = [_read(at_puck), _read(truth["safety_button"])]
+    scores = [0.97, 0.95] if puck_first else [0.95, 0.97]
+    labels, poses = _prior(scene, readings, scores)
+    assert labels == [UNKNOWN_BUTTON, "safety_button"]
+    shift, _ = P.error(poses[1], truth["safety_button"])
+    assert shift < 0.002, shift

@@ -182,7 +182,7 @@ def evaluate_images(
             shown = [  # what the robot would act on: above the preset's own threshold, acting poses and labels
                 PoseDetection(label, d.score, d.box, T[:3, :3], T[:3, 3])
                 for d, label, T in zip(scored["detections"], scored["acted"], scored["acting"], strict=True)
-                if d.score >= predictor.preset.score_threshold
+                if d.score >= predictor.preset.score_threshold and label is not None
             ]
             img = draw_detections(f.rgb, f.K, shown, sizes, truth=truth)
             cv2.imwrite(
@@ -193,11 +193,17 @@ def evaluate_images(
     # a prediction the robot would act on (score above the preset's threshold) that matches no labelled
     # part: on images with unlabelled objects, a look-alike mistaken for one of ours
     mistaken = [names[r["pred_cls"]] for r in rows if r["gt_cls"] == -1 and r["score"] >= acting]
+    # the same after the acting path (prior, edges, rests, faces): what the plugin would hand the robot,
+    # less the readings the face rule finds no part under
+    acted_on = [names[r["pred_cls"]] for r in rows_edges if r["gt_cls"] == -1 and r["score"] >= acting]
+    per_image = lambda xs: {n: xs.count(n) / max(1, n_images) for n in names if n in xs}  # noqa: E731
     metrics = {
         "images": n_images,
         "false_positives_per_image": len(mistaken) / max(1, n_images),
         # what each false positive was taken for: on look-alikes, which part an unknown object passes as
-        "false_positives_per_image_as": {n: mistaken.count(n) / max(1, n_images) for n in names if n in mistaken},
+        "false_positives_per_image_as": per_image(mistaken),
+        "false_positives_per_image_acting": len(acted_on) / max(1, n_images),
+        "false_positives_per_image_acting_as": per_image(acted_on),
         "false_positives_at_score": acting,
         "preset": predictor.preset.name,
         **summaries,
@@ -243,7 +249,8 @@ def score_image(
     # the acting column's boxes are its poses' (projected hulls): what the plugin believes, where the
     # network's box of two buttons side by side can straddle both
     acting_boxes = [
-        hull_box(lb, T, f.K) if T is not None else d.box for d, lb, T in zip(dets, acted, edges, strict=True)
+        hull_box(lb, T, f.K) if T is not None and lb is not None else d.box
+        for d, lb, T in zip(dets, acted, edges, strict=True)
     ]
     rows_edges = _match(predictor, f, gt_boxes, dets, acted, {"edges": edges}, points, acting_boxes)
     for d, T in zip(dets, prior, strict=True):
@@ -298,6 +305,8 @@ def _match(
     ]
     for i in order:
         d = dets[i]
+        if labels[i] is None:  # not a part (`read_faces`): nothing acts on it, so it neither matches nor misleads
+            continue
         c = names.index(labels[i])
         j = -1
         if ious is not None:

@@ -219,7 +219,9 @@ class PosenetPerception(Perception):
             labels, in_table = [d.label for d in raw], [np.linalg.solve(T_cam_table, d.T) for d in raw]
         if self.prior:
             labels, in_table = read_faces(labels, in_table, T_cam_table, skip, image, K)
-        located = [(lb, d.score, world_of_table @ T) for lb, d, T in zip(labels, raw, in_table, strict=True)]
+        located = [
+            (lb, d.score, world_of_table @ T) for lb, d, T in zip(labels, raw, in_table, strict=True) if lb is not None
+        ]
         dets = self._name(located, observation.inventory)
         self.last = {
             "raw": raw,

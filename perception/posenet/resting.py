@@ -55,6 +55,7 @@ SIZE_TRY_PX = 1.0  # the other size is placed in full only where, unsearched, it
 # px by which a lower-scored board of one name must fit its edges better to stand for it (`_best_fitting`)
 BOARD_PICK_MARGIN_PX = 1.0
 SAME_HEAD_MARGIN_PX = 1.0  # px by which another reading of the one safety head must fit better (`_one_large_button`)
+ONE_LARGE_MARGIN_PX = 0.3  # px by which an apart safety reading must fit better to be the button (`_the_large_button`)
 SEATED_HEIGHT_MARGIN_PX = 0.1  # px by which a button's head must fit better at a slot's height (`_in_unseen_board`)
 # px: a button the slot rule seats whose head outline fits the image worse than this there is doubted,
 # and searched for tipped in its hole (`_tipped_in_slot`). In held-out loaded cell scenes (every button
@@ -245,6 +246,9 @@ def _one_large_button(labels: list, scores: list, out: list, skip: tuple, invent
         return
     top = strong[0]
     apart = [i for i in strong[1:] if _apart(out[i], out[top], LARGE_APART)]
+    if aligner is not None and apart:
+        top = _the_large_button(aligner, name, out, strong, top, apart)
+        apart = [i for i in strong if _apart(out[i], out[top], LARGE_APART)]
     same = [i for i in strong if i not in apart]
     if aligner is not None and len(same) > 1:
         standing = all(out[i][2, 2] >= 0.99 for i in same)
@@ -257,6 +261,25 @@ def _one_large_button(labels: list, scores: list, out: list, skip: tuple, invent
         pose = place(UNKNOWN_BUTTON, i)
         if pose is not None:
             labels[i], out[i] = UNKNOWN_BUTTON, pose
+
+
+def _the_large_button(aligner, name: str, out: list, strong: list, top: int, apart: list) -> int:
+    """Of strong safety readings apart from each other, the one that is the safety button: the
+    strongest, unless an apart one fits the image better by ONE_LARGE_MARGIN_PX (`_fit_px`); then the
+    strongest reading around that one. A yellow puck of the safety head's size and colour, lying on
+    the table, outscores the real button now and then (40 `three` scenes beside the look-alikes, with
+    the shipped net: 16 times). Placed as a standing safety button its head must float above the
+    puck, and the best such head fits 0.96-1.57 px, where the real heads fit 0.02-0.58 px; the
+    puck then took the button's name, and the real button, named `unknown_button`, the name of a part
+    the image missed by elimination. Returns the index that holds the name."""
+    group = [top, *apart]
+    standing = all(out[i][2, 2] >= 0.99 for i in group)
+    cost = {i: _fit_px(aligner, name, out[i], standing) for i in group}
+    best = min(group, key=cost.get)
+    if cost[best] >= cost[top] - ONE_LARGE_MARGIN_PX:
+        return top
+    aligner.log.append({"label": name, "one_large_px": [round(cost[top], 3), round(cost[best], 3)]})
+    return next(i for i in strong if not _apart(out[i], out[best], LARGE_APART))
 
 
 def _fit_px(aligner, label: str, pose: np.ndarray, standing: bool) -> float:
@@ -714,7 +737,7 @@ def read_faces(
     skip: tuple[int, ...] = (),
     image: np.ndarray | None = None,
     K: np.ndarray | None = None,
-) -> tuple[list[str], list]:
+) -> tuple[list[str | None], list]:
     """The labels (and poses) a robot may act on, from each look-alike's face at its pose after the
     support prior and edge alignment. A face turned from the camera (the thesis's angle rule,
     `perception.visibility`) shows no design, so whatever the network's class head said the part is
@@ -723,7 +746,12 @@ def read_faces(
     the body they share (the dataset's truth calls such a face "small", by the same pixel count). A
     face in view, given the `image` and its `K`, is read (`perception.faces`): a confident reading
     names the design and turns the pose about the button's axis to match it (the arrow's heading,
-    which no outline shows); an unsure one leaves the network's label. Parts in `skip` (held) keep theirs."""
+    which no outline shows); an unsure one leaves the network's label. A face in view that shows no
+    design at all (`FaceReading.shows_a_design`) means no look-alike is where the reading puts it: its
+    label is None, not a part, and the callers act on it not at all. Beside the untrained look-alikes
+    (bench/solve.py --clutter, 40 `three` first looks, the shipped net) a blue cap lying on its side
+    read as a standing red button 6-8 mm off, outscoring the real one, three times; its face read
+    1.00-1.04 where every real look-alike's face read 3.7 or more. Parts in `skip` (held) keep theirs."""
     from perception.faces import read_face
 
     out, poses = list(labels), list(poses_table)
@@ -741,7 +769,9 @@ def read_faces(
                 out[i] = UNKNOWN_BUTTON
                 continue
         reading = read_face(image, K, T_cam_obj, LOOK_ALIKES) if image is not None else None
-        if reading is not None and reading.confident():
+        if reading is not None and not reading.shows_a_design():
+            out[i] = None
+        elif reading is not None and reading.confident():
             out[i] = reading.design
             poses[i] = T @ P.make(rotation=P.rot_z(reading.turn))
     return out, poses

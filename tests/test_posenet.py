@@ -660,6 +660,36 @@ def test_posenet_sees_only_the_observation(run):
         PosenetPerception(out / "model.pt").perceive(hidden)  # never seen: no table
 
 
+def test_a_hidden_marker_leaves_the_fixed_cameras_table_as_all_its_markers_framed_it(run):
+    """A marker the arm hides for a frame: that frame keeps the table the four markers framed (better
+    pinned than the three left: one marker is 4.7 mm off at the workspace), and the next frame finds
+    all four again. Before, the frame's three were cached as where to look, and every later frame
+    (bench/solve.py: later episodes too) solved the table from those three alone."""
+    out, _, _ = run
+    from dataclasses import replace
+
+    from app.executor import observe
+    from app.scene import random_scene
+    from perception.aruco import find_markers
+
+    with Cell(random_scene(0)) as cell:
+        obs = observe(cell)
+    plugin = PosenetPerception(out / "model.pt")
+    plugin.perceive(obs)
+    every, framed = sorted(plugin.last["marker_ids"]), plugin.last["marker_camera"]
+    assert len(every) == 4
+    corners = find_markers(obs.image)[every[1]]
+    covered = obs.image.copy()
+    x0, y0 = (corners.min(axis=0) - 4).astype(int)
+    x1, y1 = (corners.max(axis=0) + 4).astype(int)
+    covered[y0:y1, x0:x1] = 128  # grey over one marker, as a finger over it
+    plugin.perceive(replace(obs, image=covered))
+    assert sorted(plugin.last["marker_ids"]) == [i for i in every if i != every[1]]
+    assert np.allclose(plugin.last["marker_camera"], framed)
+    plugin.perceive(obs)
+    assert sorted(plugin.last["marker_ids"]) == every
+
+
 def test_resting_pose_choice_weighs_the_network_tilt_by_its_measured_calibration():
     from perception.posenet.resting import resting_pose_of
 

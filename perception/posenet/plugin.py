@@ -41,6 +41,15 @@ class SeenTable:
     T_cam_table: np.ndarray
     camera_pose: np.ndarray  # the calibrated camera pose it was seen from
     corners: dict  # marker id -> its image corners then
+    marker_pose: np.ndarray | None = None  # the table marker's calibrated pose then (another cell, another table)
+
+    def holds_for(self, observation: Observation) -> bool:
+        """Whether this table still holds for `observation`: the camera and the marker where they were."""
+        if not np.allclose(self.camera_pose, observation.camera_pose):
+            return False
+        if self.marker_pose is None or observation.marker_pose is None:
+            return self.marker_pose is None and observation.marker_pose is None
+        return bool(np.allclose(self.marker_pose, observation.marker_pose))
 
 
 def default_checkpoint() -> Path | None:
@@ -177,20 +186,33 @@ class PosenetPerception(Perception):
         # network run on the first (OpenCV and ONNX Runtime both let go of the interpreter)
         field = self._pool().submit(edge_fields, image) if self.prior and self.refine else None
         layout = [(self.marker_id, self.marker_size, np.eye(4))]
+        every = len(observation.markers) > 1 and observation.marker_pose is not None
+        if every:  # every declared marker in one solve: the table frame is the first marker's
+            to_table = np.linalg.inv(observation.marker_pose)
+            layout = [(i, size, to_table @ pose) for i, size, pose in observation.markers]
         last: SeenTable | None = getattr(self, "_table", None)
-        still = last is not None and np.allclose(last.camera_pose, observation.camera_pose)
+        still = last is not None and last.holds_for(observation)
         try:
-            # the camera has not moved: look for the markers where they were last frame first
-            markers = find_markers(image, last.corners if still else None)
-            if len(observation.markers) > 1 and observation.marker_pose is not None:
-                # every declared marker in one solve: the table frame is the first marker's
-                to_table = np.linalg.inv(observation.marker_pose)
-                layout = [(i, size, to_table @ pose) for i, size, pose in observation.markers]
+            # the camera has not moved: look for the markers where they were last frame, when that frame
+            # saw them all (else the whole image: a marker once hidden would never be looked for again)
+            whole = still and {m[0] for m in layout} <= set(last.corners)
+            markers = find_markers(image, last.corners if whole else None)
+            if every:
                 marker = detect_table(image, K, k.distortion, layout, markers)
             else:
                 marker = detect(image, K, k.distortion, self.marker_id, self.marker_size, markers)
-            T_cam_table = marker.camera_to_marker
-            self._table = SeenTable(T_cam_table, observation.camera_pose.copy(), {i: markers[i] for i in marker.ids})
+            if still and not set(last.corners) <= set(marker.ids):
+                # fewer markers than the table was last framed by: the arm or a part hides some. The camera
+                # has not moved, so that table holds, and it is better pinned (one marker: 4.7 mm off at the
+                # workspace, four: 0.13). Solved from those left, and kept, it was every later frame's
+                # table: bench/solve.py's workers carried a marker the arm had hidden into the next
+                # episodes, and beside the look-alikes the 4.7 mm put the safety button on the puck.
+                T_cam_table = last.T_cam_table
+            else:
+                T_cam_table = marker.camera_to_marker
+                corners = {i: markers[i] for i in marker.ids}
+                calibrated = None if observation.marker_pose is None else observation.marker_pose.copy()
+                self._table = SeenTable(T_cam_table, observation.camera_pose.copy(), corners, calibrated)
             marker_seen, seen_markers = True, [m for m in layout if m[0] in marker.ids]
         except MarkerNotFoundError as exc:
             # A part or the arm may hide the marker for a moment; the camera has not moved since it was
@@ -228,6 +250,7 @@ class PosenetPerception(Perception):
             "timing": timing,
             "marker_camera": T_cam_table,
             "marker_seen": marker_seen,
+            "marker_ids": [m[0] for m in seen_markers],  # the markers this frame found
             "on_marker": [d.label for d, clash in zip(found, on_marker, strict=True) if clash and d.score >= acting],
             "recalled": [d.label for d in raw if d.score < acting],
             "image": image,  # what the network saw (undistorted), with its pinhole intrinsics

@@ -269,9 +269,10 @@ def _the_large_button(aligner, name: str, out: list, strong: list, top: int, apa
     strongest reading around that one. A yellow puck of the safety head's size and colour, lying on
     the table, outscores the real button now and then (40 `three` scenes beside the look-alikes, with
     the shipped net: 16 times). Placed as a standing safety button its head must float above the
-    puck, and the best such head fits 0.96-1.57 px, where the real heads fit 0.02-0.58 px; the
-    puck then took the button's name, and the real button, named `unknown_button`, the name of a part
-    the image missed by elimination. Returns the index that holds the name."""
+    puck, and the best such head fits 0.96-1.57 px, where the real heads fit 0.02-0.58 px. Kept by
+    score, the puck took the button's name, and the real button, as `unknown_button`, was then free
+    for the elimination to name after a look-alike the image missed (in 11 of the 16, the scene's red
+    button). Returns the index that holds the name."""
     group = [top, *apart]
     standing = all(out[i][2, 2] >= 0.99 for i in group)
     cost = {i: _fit_px(aligner, name, out[i], standing) for i in group}

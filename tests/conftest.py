@@ -19,23 +19,15 @@ def kinematics():
 
 @pytest.fixture(scope="module")
 def lookalike_catalogue(tmp_path_factory):
-    """A user catalogue of the module's own (`TEACHCELL_OBJECTS`) holding two untrained look-alikes:
-    a yellow puck the size of the safety button's head and a blue cap the size of a small button's
-    head, neither with a design on its face (bench/decoys.py's LOOKALIKES)."""
-    import trimesh
+    """A user catalogue of the module's own (`TEACHCELL_OBJECTS`) holding two of bench/decoys.py's
+    untrained look-alikes, made by its own `lookalike_objects`: the yellow puck the size of the safety
+    button's head and the blue cap the size of a small button's head, neither with a design on its face."""
+    from bench.decoys import LOOKALIKES, lookalike_objects
 
-    from domains import user_objects
-
-    root = tmp_path_factory.mktemp("lookalikes")
+    root = tmp_path_factory.mktemp("lookalikes") / "catalogue"
     mp = pytest.MonkeyPatch()
-    mp.setenv("TEACHCELL_OBJECTS", str(root / "catalogue"))
-    for name, radius, height, rgba in (
-        ("puck_yellow", 0.02, 0.014, (0.9, 0.75, 0.1, 1.0)),  # the safety button's yellow
-        ("cap_blue", 0.014, 0.022, (0.15, 0.3, 0.8, 1.0)),
-    ):
-        stl = root / f"{name}.stl"
-        trimesh.creation.cylinder(radius=radius, height=height, sections=48).export(stl)
-        user_objects.add_object(name, stl, "m", symmetry="z", rgba=rgba)
+    mp.setenv("TEACHCELL_OBJECTS", str(root.resolve()))  # undone after the module: the maker sets it too
+    lookalike_objects(root, {name: LOOKALIKES[name] for name in ("puck_yellow", "cap_blue")})
     yield root
     mp.undo()
 

@@ -92,7 +92,7 @@ def build_problem(
         costs[act] = env.expression_manager.Int(s.cost)
     objects = {n: upm.Object(n, utype(t), env) for n, t in vocab.objects.items()}
     problem.add_objects(objects.values())
-    for atom in initial or ():
+    for atom in sorted(initial or (), key=str):
         problem.set_initial_value(fluents[atom.predicate](*(objects[a] for a in atom.args)), True)
     for atom in goals or ():
         problem.add_goal(fluents[atom.predicate](*(objects[a] for a in atom.args)))

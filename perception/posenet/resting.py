@@ -598,6 +598,17 @@ def verify_rest(
     if rule not in candidates or len(candidates) < 2:
         return None
     fits = {name: aligner.fit(label, name, pose) for name, pose in candidates.items()}
+    on_side = [n for n in fits if n not in STANDING]
+    if "upright" in fits and on_side:
+        # the upright search again from where the body's best lying fit lies: from the network's centre
+        # 5-6 mm off, it can stop on the wrong rim (`three` seed 13, an upright arrow beside board3:
+        # 2.02 px 5 mm off, from the lying fit's place 1.73 px on the button), and then the lying
+        # hypothesis wins by a fit the upright one never had the chance to make
+        there = candidates["upright"].copy()
+        there[:2, 3] = fits[min(on_side, key=lambda n: fits[n][1])][0][:2, 3]
+        again = aligner.fit(label, "upright", there)
+        if again[1] < fits["upright"][1]:
+            fits["upright"] = again
     if "on_board" in fits and fits["on_board"][1] > ON_BOARD_FIT_PX:
         del fits["on_board"]  # where neither fits, the board itself is in doubt: the slot rule stands
     costs = {n: f[1] for n, f in fits.items()}

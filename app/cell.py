@@ -37,6 +37,7 @@ HOME_Q = np.array([0.0, -0.25, 2.2, 0.0, 1.2, 0.0])  # tucked over the base, cle
 PERCEIVE_Q = HOME_Q  # `perceive_pose`: no robot pixel over the workspace (tests/test_perceive_pose.py)
 SETTLE_SECONDS = 0.6
 BUTTON_FRICTION = 0.8
+CONTACT_BREAKING = 0.002  # m: a contact point that drifts this far is dropped (see _build)
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,17 @@ class Cell:
         c = self.client
         pb.resetSimulation(physicsClientId=c)
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
-        pb.setPhysicsEngineParameter(fixedTimeStep=CONTROL_DT, numSolverIterations=100, physicsClientId=c)
+        # Contact points are dropped once they drift 2 mm (Bullet's default: 20 mm). A pair's manifold
+        # holds four points and keeps the deepest, each with the normal it was made with, so a point
+        # made with a pad's normal on its far side stayed while the opening pad drove its penetration
+        # deeper, pushing a seated safety button after the pad and out of its hole (bench/solve three
+        # seed 42, insert_one seed 67 on posenet; bulletphysics/bullet3 issue 1739; tests/test_release.py).
+        pb.setPhysicsEngineParameter(
+            fixedTimeStep=CONTROL_DT,
+            numSolverIterations=100,
+            contactBreakingThreshold=CONTACT_BREAKING,
+            physicsClientId=c,
+        )
         if self.gui:
             pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=c)
         sx, sy, sz = self.scene.table_size

@@ -113,3 +113,57 @@ def test_of_two_safety_readings_apart_the_one_that_fits_as_the_button_holds_its_
     assert labels == [UNKNOWN_BUTTON, "safety_button"]
     shift, _ = P.error(poses[1], truth["safety_button"])
     assert shift < 0.002, shift
+
+
+def _apart_readings(scene, puck_reading, inventory=INVENTORY):
+    """Two placed safety readings apart (table frame), the puck's the stronger; through the rule alone,
+    as `prior_poses` calls it after placing them. A renamed reading keeps its place."""
+    image, K, T_cam_table, _ = scene
+    aligner = EdgeAligner(image, K, T_cam_table)
+    labels, scores = ["safety_button", "safety_button"], [0.93, 0.86]
+    out = [puck_reading(aligner), scene[3]["safety_button"].copy()]
+    _one_large_button(labels, scores, out, (), inventory, lambda name, i: out[i], aligner)
+    return labels
+
+
+def _rest(name: str, rest: str) -> np.ndarray:
+    from domains.buttons.catalogue import BUTTONS
+
+    return next(r.pose for r in BUTTONS[name].resting_poses if r.name == rest)
+
+
+def test_a_puck_read_lying_does_not_take_the_name_from_a_standing_button_whose_head_fits(puck):
+    """bench/solve.py beside the look-alikes, `three` seeds 23 and 30: after two insertions the puck,
+    read more strongly than the button, was fitted as a safety button on its side (1.6-2.1 px over
+    the body) where the standing button's body costs 2.0-2.2 at its true pose; kept by score, the
+    puck held the name lying, and the task had nothing to pick."""
+    from domains import user_objects
+
+    rest = max(user_objects.load(puck).resting_poses, key=lambda r: r.probability).name
+    scene = table_view(PLACED, clutter=(Placement(puck, (0.36, 0.05), 0.0, rest),))
+
+    def lying_on_the_puck(aligner):
+        at = P.make((*scene[3][puck][:2, 3], 0.0), P.rot_z(0.8)) @ _rest("safety_button", "side")
+        return aligner.fit("safety_button", "side", at)[0]  # the body's best lying fit there
+
+    assert _apart_readings(scene, lying_on_the_puck) == [UNKNOWN_BUTTON, "safety_button"]
+
+
+def test_a_puck_read_standing_does_not_take_the_name_from_a_lying_button(puck):
+    """The other way round: the button on its side, the puck read standing and more strongly. A head
+    floating above the puck fits its edges poorly (here 3.3 px; beside the look-alikes in the cell's
+    own view 0.95-1.56, a real head under 0.6), so the lying reading is the button. (By the body alone
+    a puck read standing kept the name in 2 of 30 scenes with the button on its side.)"""
+    from domains import user_objects
+
+    rest = max(user_objects.load(puck).resting_poses, key=lambda r: r.probability).name
+    lying = (PLACED[0], Placement("safety_button", (0.46, -0.10), -0.5, "side"))
+    scene = table_view(lying, clutter=(Placement(puck, (0.36, 0.05), 0.0, rest),))
+
+    def standing_on_the_puck(aligner):
+        at = scene[3][puck].copy()
+        at[:3, :3] = np.eye(3)
+        at[2, 3] = _rest("safety_button", "upright")[2, 3]
+        return aligner.head_fit("safety_button", at)[0]  # the head's best fit there
+
+    assert _apart_readings(scene, standing_on_the_puck) == [UNKNOWN_BUTTON, "safety_button"]

@@ -56,6 +56,7 @@ SIZE_TRY_PX = 1.0  # the other size is placed in full only where, unsearched, it
 BOARD_PICK_MARGIN_PX = 1.0
 SAME_HEAD_MARGIN_PX = 1.0  # px by which another reading of the one safety head must fit better (`_one_large_button`)
 ONE_LARGE_MARGIN_PX = 0.3  # px by which an apart safety reading must fit better to be the button (`_the_large_button`)
+HEAD_FITS_PX = 0.75  # a standing safety reading's head outline fits within this where a real head is there
 SEATED_HEIGHT_MARGIN_PX = 0.1  # px by which a button's head must fit better at a slot's height (`_in_unseen_board`)
 # px: a button the slot rule seats whose head outline fits the image worse than this there is doubted,
 # and searched for tipped in its hole (`_tipped_in_slot`). In held-out loaded cell scenes (every button
@@ -272,14 +273,28 @@ def _the_large_button(aligner, name: str, out: list, strong: list, top: int, apa
     puck, and the best such head fits 0.96-1.57 px, where the real heads fit 0.02-0.58 px. Kept by
     score, the puck took the button's name, and the real button, as `unknown_button`, was then free
     for the elimination to name after a look-alike the image missed (in 11 of the 16, the scene's red
-    button). Returns the index that holds the name."""
+    button). Returns the index that holds the name.
+
+    Where some of the readings stand and some lie, the body outline does not compare them: a
+    standing body costs 1.5-2.3 px at its true pose (the stem's rims behind the head, which
+    `body_outline` does not hide, count), a yellow puck read as a lying safety button 1.6-2.1. Kept
+    by score, the puck took the name, lying, and the task had nothing to pick (bench/solve.py
+    --clutter lookalikes, `three` seeds 23 and 30). A standing reading's head outline is the sharp
+    test: a real head fits within HEAD_FITS_PX (0.02-0.57 px over 31 scenes beside the puck), the
+    puck's 0.95-1.56. So a standing reading whose head fits is the button, and where none fits the
+    standing ones are no safety head and the lying ones decide (a lying button beside a puck read
+    standing: 2 of 30 such scenes had kept the puck by its body cost)."""
     group = [top, *apart]
+    up = [i for i in group if out[i][2, 2] >= 0.99]
+    if up and len(up) < len(group):
+        fitting = [i for i in up if aligner.head_cost(name, out[i]) <= HEAD_FITS_PX]
+        group = fitting or [i for i in group if i not in up]
     standing = all(out[i][2, 2] >= 0.99 for i in group)
     cost = {i: _fit_px(aligner, name, out[i], standing) for i in group}
     best = min(group, key=cost.get)
-    if cost[best] >= cost[top] - ONE_LARGE_MARGIN_PX:
+    if top in group and cost[best] >= cost[top] - ONE_LARGE_MARGIN_PX:
         return top
-    aligner.log.append({"label": name, "one_large_px": [round(cost[top], 3), round(cost[best], 3)]})
+    aligner.log.append({"label": name, "one_large_px": [round(cost.get(top, -1.0), 3), round(cost[best], 3)]})
     return next(i for i in strong if not _apart(out[i], out[best], LARGE_APART))
 
 

@@ -4,18 +4,20 @@ contact, kept by the manifold, later pushed the part out of its hole (session 32
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
 import pytest
 
-pytest.importorskip("torch", reason="posenet extra not installed")
-pytest.importorskip("onnxruntime", reason="posenet extra not installed")
+from bench.solve import episode
+from skills import gripper
 
-from pathlib import Path  # noqa: E402
-
-import numpy as np  # noqa: E402
-import pybullet as pb  # noqa: E402
-
-from bench.solve import episode  # noqa: E402
-from skills import gripper  # noqa: E402
+# the first case runs on a posenet checkpoint; the second on the oracle, which needs no extra
+needs_posenet = pytest.mark.skipif(
+    any(importlib.util.find_spec(m) is None for m in ("torch", "onnxruntime")), reason="posenet extra not installed"
+)
 
 # the bench's scene 67, one safety-button insertion, on the poses of the session 13 net (shipped in
 # sessions 13-18, kept for this case): on the machines of sessions 10-25 the pads stayed shut on the
@@ -29,6 +31,7 @@ CHECKPOINT = Path(__file__).with_name("cell_near_lite_s13.pt")
 JOB = (67, "insert_one", 0.0)
 
 
+@needs_posenet
 def test_the_fingers_open_off_the_seated_head_at_line_pressure():
     assert gripper.FINGER_OPEN_FORCE > gripper.FINGER_FORCE  # the release pushes harder than the grip
     record = episode(JOB, "posenet", str(CHECKPOINT))

@@ -49,10 +49,23 @@ def run_scenes(
     partial = out / f"{name}.partial.jsonl"
     done: dict[int, dict] = {}
     if resume and partial.exists():
-        for line in partial.read_text().splitlines():
-            if line.strip():
+        lines = partial.read_text().splitlines()
+        kept = []
+        for k, line in enumerate(lines):
+            if not line.strip():
+                continue
+            try:
                 rec = json.loads(line)
-                done[rec["seed"]] = rec
+            except json.JSONDecodeError:
+                if k < len(lines) - 1:  # only the last record can be cut short, by a kill mid-write
+                    raise SystemExit(
+                        f"{partial}: line {k + 1} is not a JSON record; move the file aside to start over"
+                    ) from None
+                break
+            done[rec["seed"]] = rec
+            kept.append(line)
+        # the cut record is run again, and the file must not keep its half line before the next one
+        atomic.write_text(partial, "".join(f"{line}\n" for line in kept))
     elif partial.exists():
         partial.unlink()
     todo = [s for s in seeds if s not in done]

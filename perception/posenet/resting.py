@@ -294,7 +294,8 @@ def _the_large_button(aligner, name: str, out: list, strong: list, top: int, apa
     best = min(group, key=cost.get)
     if top in group and cost[best] >= cost[top] - ONE_LARGE_MARGIN_PX:
         return top
-    aligner.log.append({"label": name, "one_large_px": [round(cost.get(top, -1.0), 3), round(cost[best], 3)]})
+    fits = [round(cost[top], 3) if top in cost else None, round(cost[best], 3)]  # None: the strongest stood unfitted
+    aligner.log.append({"label": name, "one_large_px": fits})
     return next(i for i in strong if not _apart(out[i], out[best], LARGE_APART))
 
 

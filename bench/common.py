@@ -50,22 +50,20 @@ def run_scenes(
     done: dict[int, dict] = {}
     if resume and partial.exists():
         lines = partial.read_text().splitlines()
-        kept = []
         for k, line in enumerate(lines):
             if not line.strip():
                 continue
             try:
                 rec = json.loads(line)
             except json.JSONDecodeError:
-                if k < len(lines) - 1:  # only the last record can be cut short, by a kill mid-write
+                if any(later.strip() for later in lines[k + 1 :]):  # a kill cuts short only the last record
                     raise SystemExit(
                         f"{partial}: line {k + 1} is not a JSON record; move the file aside to start over"
                     ) from None
+                # the cut record is run again, and its half line must not stay before the next record
+                atomic.write_text(partial, "".join(f"{kept}\n" for kept in lines[:k]))
                 break
             done[rec["seed"]] = rec
-            kept.append(line)
-        # the cut record is run again, and the file must not keep its half line before the next one
-        atomic.write_text(partial, "".join(f"{line}\n" for line in kept))
     elif partial.exists():
         partial.unlink()
     todo = [s for s in seeds if s not in done]

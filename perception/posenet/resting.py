@@ -65,6 +65,13 @@ SEATED_HEIGHT_MARGIN_PX = 0.1  # px by which a button's head must fit better at 
 # and read seated fitted 2.58-4.18, and seed 67's safety button 4.87
 SEAT_DOUBT_PX = 1.8
 TIPPED_MARGIN_PX = 0.5  # px by which the tipped head must fit better than the seated one to replace it
+# a look-alike's face read at its seat this strongly (`FaceReading.evidence`) keeps a doubted seat where
+# the tipped pose shows no design (`_tipped_in_slot`). At the seat the support prior and edges give,
+# seated arrows beside the red button read 2.67-5.99 (24 cell and near renders; 5.55 in the traced AR
+# image), arrows truly tipped 20-45 degrees in the hole at most 1.68 (36 renders): above the 1.2 that
+# shows a design, so that alone is not enough. Nearer the tipped side, as believing a seat that is not
+# there is the worse mistake
+SEAT_FACE_EVIDENCE = 2.5
 STANDING = ("upright", "seated", "on_board")  # the resting hypotheses of a button standing on its foot
 # px: a button standing on a board's top beside a hole must fit its edges this well to be taken so (on
 # the near AR validation split two safety buttons by boards fitted at 4-5 px were stood on them)
@@ -381,19 +388,45 @@ def _tipped_in_slot(aligner, label: str, seat: np.ndarray) -> np.ndarray:
     no slot and stands on no table: the scene manager gives it no place, and the insertion's effects
     fail to show, as they should. The tilt is read well (39 degrees there); which way it leans less so
     (a tilted circle's outline reads alike leaning towards the camera or away), which the seated test
-    does not need."""
+    does not need.
+    A look-alike's face is evidence the outline is not: where the seat reads a design confidently and
+    strongly (SEAT_FACE_EVIDENCE) and the tipped pose shows none, the seat stands. A part behind the
+    head can cost its seated outline more than the doubt while the face is plain (fresh near AR set,
+    seed 24, test scene 3 image 9: an
+    arrow seated beside the red button's black body, its head 1.98 px seated against 1.29 tipped 46
+    degrees, its face reading the arrow at 5.55 seated and no design tipped, where the face rule then
+    dropped it as no part). The safety button has no design, so it is judged by its outline alone."""
     seated_px = aligner.head_cost(label, seat)
     if seated_px <= SEAT_DOUBT_PX:
         return seat
     tipped, tipped_px = aligner.tipped(label, seat)
-    aligner.log.append(
-        {
-            "label": label,
-            "seat_px": {"seated": round(seated_px, 3), "tipped": round(tipped_px, 3)},
-            "tilt_deg": round(float(np.degrees(np.arccos(np.clip(tipped[2, 2], -1.0, 1.0)))), 1),
+    entry = {
+        "label": label,
+        "seat_px": {"seated": round(seated_px, 3), "tipped": round(tipped_px, 3)},
+        "tilt_deg": round(float(np.degrees(np.arccos(np.clip(tipped[2, 2], -1.0, 1.0)))), 1),
+    }
+    aligner.log.append(entry)
+    if tipped_px >= seated_px - TIPPED_MARGIN_PX:
+        return seat
+    if label in LOOK_ALIKES and aligner.image is not None:
+        at_seat, at_tip = _face_at(aligner, seat), _face_at(aligner, tipped)
+        entry["face"] = {
+            "seated": at_seat and round(at_seat.evidence, 2),
+            "tipped": at_tip and round(at_tip.evidence, 2),
         }
-    )
-    return tipped if tipped_px < seated_px - TIPPED_MARGIN_PX else seat
+        seat_shows = at_seat is not None and at_seat.evidence >= SEAT_FACE_EVIDENCE and at_seat.confident()
+        if seat_shows and (at_tip is None or not at_tip.shows_a_design()):
+            return seat
+    return tipped
+
+
+def _face_at(aligner, T_table_obj: np.ndarray) -> FaceReading | None:
+    """A look-alike's face read where a table-frame pose puts it; None where the face is turned from
+    the camera or cannot be sampled."""
+    T_cam_obj = aligner.T_cam_table @ T_table_obj
+    if not face_visible(T_cam_obj, BUTTONS[LOOK_ALIKES[0]].face_centre):
+        return None
+    return read_face(aligner.image, aligner.K, T_cam_obj, LOOK_ALIKES)
 
 
 def _in_unseen_board(aligner, label: str, pose: np.ndarray, T_table_cam: np.ndarray, unseen: tuple) -> np.ndarray:
@@ -681,12 +714,6 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     def turned_to_camera(T_table_obj: np.ndarray) -> bool:
         return face_visible(aligner.T_cam_table @ T_table_obj, BUTTONS[LOOK_ALIKES[0]].face_centre)
 
-    def face_at(T_table_obj: np.ndarray) -> FaceReading | None:
-        """The face where the pose puts it; None where the face is turned away or leaves the image."""
-        if not turned_to_camera(T_table_obj):
-            return None
-        return read_face(aligner.image, aligner.K, aligner.T_cam_table @ T_table_obj, LOOK_ALIKES)
-
     def evidence(reading: FaceReading | None) -> float:
         return -1.0 if reading is None else reading.evidence
 
@@ -694,15 +721,15 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     for name, (pose, cost) in fits.items():
         if name in STANDING:
             poses = [pose, aligner.button(label, pose)] if name == "upright" else [pose]
-            read = [(face_at(q), q) for q in poses]
+            read = [(_face_at(aligner, q), q) for q in poses]
             reading, best = max(read, key=lambda r: evidence(r[0]))
             hypotheses.append((name, best, cost, reading))
         else:
             end_over = pose.copy()  # about the table's normal through the body's centre: the ends swap
             end_over[:3, :3] = P.rot_z(np.pi)[:3, :3] @ pose[:3, :3]
             other, other_cost = aligner.fit(label, name, end_over, whole_turn=False)
-            hypotheses.append((name, pose, cost, face_at(pose)))
-            hypotheses.append((name, other, other_cost, face_at(other)))
+            hypotheses.append((name, pose, cost, _face_at(aligner, pose)))
+            hypotheses.append((name, other, other_cost, _face_at(aligner, other)))
     # the edges' choice: the first hypothesis of that name (a lying one's own end)
     mine = next(h for h in hypotheses if h[0] == chosen)
     showing = [h for h in hypotheses if h[3] is not None and h[3].shows_a_design()]

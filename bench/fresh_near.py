@@ -10,7 +10,8 @@ SEED` (parts within +-16 cm of the marker, as data/near4k), made under DATA (def
 data/near_fresh_SEED), kept when already complete. Scored: `teachcell eval` on each of its splits (all
 backgrounds unseen), the acting poses' per-class ADD-S, AD-S and AP pooled over the splits by instance
 count, then averaged over the classes as `teachcell eval` does. `--resume` keeps the splits already
-scored with the same checkpoint. About 6 min for the defaults on two cores (1.3 to make, 4 to score).
+scored with the same checkpoint. Scoring the default 2,000 images took 40-52 min on two cores beside
+another bench (sessions 33-34), about 1 s an image; making them is extra where the set is not on disk.
 """
 
 from __future__ import annotations

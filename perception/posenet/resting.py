@@ -399,10 +399,10 @@ def _tipped_in_slot(aligner, label: str, seat: np.ndarray) -> np.ndarray:
     A look-alike's face is evidence the outline is not: where the seat reads a design confidently and
     strongly (SEAT_FACE_EVIDENCE) and the tipped pose shows none, the seat stands. A part behind the
     head can cost its seated outline more than the doubt while the face is plain (fresh near AR set,
-    seed 24, test scene 3 image 9: an
-    arrow seated beside the red button's black body, its head 1.98 px seated against 1.29 tipped 46
-    degrees, its face reading the arrow at 5.55 seated and no design tipped, where the face rule then
-    dropped it as no part). The safety button has no design, so it is judged by its outline alone."""
+    seed 24, test scene 3 image 9: an arrow seated beside the red button's black body, its head 1.98
+    px seated against 1.29 tipped 46 degrees, its face reading the arrow at 5.55 seated and no design
+    tipped, where the face rule then dropped it as no part). The safety button has no design, so it is
+    judged by its outline alone."""
     seated_px = aligner.head_cost(label, seat)
     if seated_px <= SEAT_DOUBT_PX:
         return seat

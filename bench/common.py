@@ -24,10 +24,24 @@ from domains import atomic
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
+def at_least_one(text: str) -> int:
+    """A count of scenes or workers: zero would run nothing and still write a results file with N = 0,
+    which reads as a measurement; a negative one is a typo. Either is refused before any work starts."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number; give one >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} runs nothing; give a whole number >= 1")
+    return value
+
+
 def parser(description: str, scenes: int, workers: int = 1) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=description)
-    p.add_argument("--scenes", type=int, default=scenes, help=f"number of seeded scenes (default {scenes})")
-    p.add_argument("--workers", type=int, default=workers, help="parallel worker processes (default %(default)s)")
+    p.add_argument("--scenes", type=at_least_one, default=scenes, help=f"number of seeded scenes (default {scenes})")
+    p.add_argument(
+        "--workers", type=at_least_one, default=workers, help="parallel worker processes (default %(default)s)"
+    )
     p.add_argument("--resume", action="store_true", help="keep finished scenes from the last run and do the rest")
     p.add_argument("--out", type=Path, default=RESULTS, help="results folder (default bench/results)")
     return p

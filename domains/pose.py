@@ -66,6 +66,14 @@ def yaw(pose: np.ndarray) -> float:
     return float(np.arctan2(pose[1, 0], pose[0, 0]))
 
 
+def stands(pose: np.ndarray) -> bool:
+    """Whether an object's pose in a surface frame stands on its foot: its axis within 8 degrees of the
+    surface normal, as every standing rest leaves a button, where a lying one is turned 90 degrees. The
+    one test that perception's fitting and its resting rules tell standing and lying readings apart by,
+    kept in one place so the two cannot drift apart."""
+    return bool(pose[2, 2] >= 0.99)
+
+
 def describe(pose: np.ndarray) -> str:
     """Short human form for error messages: position in mm and rpy in degrees."""
     rpy = np.degrees(Rotation.from_matrix(pose[:3, :3]).as_euler("xyz"))

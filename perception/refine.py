@@ -537,7 +537,7 @@ class EdgeAligner:
 
         if name == "seated":
             return search(pose, SEATED_STAGES)
-        if pose[2, 2] >= 0.99:
+        if P.stands(pose):
             return search(pose, BUTTON_STAGES)
         return search(self._lying_start(model, pose) if whole_turn else pose, LYING_STAGES[1:])
 

@@ -104,13 +104,6 @@ def _tilt(R: np.ndarray) -> float:
     return float(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
 
 
-def _stands(T_table_obj: np.ndarray) -> bool:
-    """Whether a button's pose stands on its foot (its axis within 8 degrees of the table's normal), as
-    every standing rest (STANDING) leaves it, where a lying one is turned 90 degrees: the one test the
-    rules here tell standing and lying readings apart by."""
-    return bool(T_table_obj[2, 2] >= 0.99)
-
-
 def _yaw_onto(R_pred: np.ndarray, R_rest: np.ndarray) -> float:
     """The yaw about the table normal that brings Rz(yaw) R_rest closest to R_pred (Frobenius)."""
     A = R_pred @ R_rest.T
@@ -266,7 +259,7 @@ def _one_large_button(labels: list, scores: list, out: list, skip: tuple, invent
         apart = [i for i in strong if _apart(out[i], out[top], LARGE_APART)]
     same = [i for i in strong if i not in apart]
     if aligner is not None and len(same) > 1:
-        standing = all(_stands(out[i]) for i in same)
+        standing = all(P.stands(out[i]) for i in same)
         cost = {i: _fit_px(aligner, name, out[i], standing) for i in same}
         best = min(same, key=cost.get)
         if cost[best] < cost[top] - SAME_HEAD_MARGIN_PX:
@@ -299,11 +292,11 @@ def _the_large_button(aligner, name: str, out: list, strong: list, top: int, apa
     standing ones are no safety head and the lying ones decide (a lying button beside a puck read
     standing: 2 of 30 such scenes had kept the puck by its body cost)."""
     group = [top, *apart]
-    up = [i for i in group if _stands(out[i])]
+    up = [i for i in group if P.stands(out[i])]
     if up and len(up) < len(group):
         fitting = [i for i in up if aligner.head_cost(name, out[i]) <= HEAD_FITS_PX]
         group = fitting or [i for i in group if i not in up]
-    standing = all(_stands(out[i]) for i in group)
+    standing = all(P.stands(out[i]) for i in group)
     cost = {i: _fit_px(aligner, name, out[i], standing) for i in group}
     best = min(group, key=cost.get)
     if top in group and cost[best] >= cost[top] - ONE_LARGE_MARGIN_PX:
@@ -376,7 +369,7 @@ def _place(
         chosen = pose
     if seated is not None and _at_seat(chosen, seated):
         return _tipped_in_slot(aligner, label, chosen)
-    if unseen and _stands(chosen) and abs(chosen[2, 3] - on_table[2, 3]) < 1e-6:
+    if unseen and P.stands(chosen) and abs(chosen[2, 3] - on_table[2, 3]) < 1e-6:
         return _in_unseen_board(aligner, label, chosen, T_table_cam, unseen)
     return chosen
 

@@ -248,7 +248,7 @@ class CellExecutor:
             above = _height_above(target, result.reached)
             if above > JAM_HEIGHT:
                 self.events.append({"event": "jammed", "label": label, "above_mm": above * 1000, "force_N": force})
-                found = self._search_hole(target, label, ref)
+                found = self._search_hole(target, label, ref, above)
                 if found is not None:
                     self.events.append({"event": "found the hole", "label": label, "offset_mm": found * 1000})
                     return None
@@ -287,15 +287,20 @@ class CellExecutor:
             self.events.append({"event": "refused", "label": "ease off before opening", "why": str(exc)})
         self.set_down = None
 
-    def _search_hole(self, target: np.ndarray, label: str, ref: str) -> float | None:
+    def _search_hole(self, target: np.ndarray, label: str, ref: str, jammed_above: float) -> float | None:
         """The fitter's way with a peg that meets the rim: back off a few millimetres and feel for the
         hole on a widening spiral of guarded descents around the target, using only the wrist force and
-        the tool height. Returns the lateral offset (m) that went in, or None."""
+        the tool height. Returns the lateral offset (m) that went in, or None.
+        Each try starts SEARCH_LIFT above where the jam stopped, not above the seat: a stem on the rim
+        stops 10-15 mm up (it is 14 mm long), and an unguarded move to a few millimetres over the seat
+        pushed the jammed part down through the fingers instead (oracle 1 mm, `three` seeds 6, 15 and
+        16: 13-15 mm of slip in the grasp, the tool at the seat's height read as found, the part left
+        on the rim and tipped when let go)."""
         for radius in SEARCH_RADII:
             for angle in np.arange(8) * np.pi / 4 + radius * 400:
                 offset = P.make((radius * np.cos(angle), radius * np.sin(angle), 0.0))
                 trial = target @ offset  # lateral in the tool frame, which points along the slot axis
-                above = P.make((0, 0, SEARCH_LIFT)) @ trial
+                above = P.make((0, 0, jammed_above + SEARCH_LIFT)) @ trial
                 try:
                     self.cell.motion.move_linear(above, f"{label} (search)", check=self.checks(ref))
                     result, _ = self.cell.motion.move_guarded(trial, f"{label} (search)", check=self.checks(ref))

@@ -101,3 +101,37 @@ def test_button_on_its_side_is_reported_not_pickable():
 def test_malformed_fault_is_refused(text):
     with pytest.raises(FaultError, match="fault"):
         parse_fault(text)
+
+
+
+def test_the_hole_search_never_pushes_the_jammed_part_down_through_the_fingers(monkeypatch):
+    """A stem on the rim stops 10-15 mm above its seat. The search once moved unguarded from there to
+    4 mm over the seat, so the part slid up in the grasp, the tool reached the seat's height and the
+    hole read found with the part on the rim (bench/solve `insert_one` seed 0 at 2 mm noise: 11 mm of
+    slip, the part 15 mm above where the hand holds it; `three` seeds 6, 15, 16 at 1 mm). Where the
+    search says found, the part is where the hand holds it, and it slipped little on the way."""
+    from app import executor
+    from bench.solve import episode
+    from domains import pose as P
+
+    seen = []
+    search = executor.CellExecutor._search_hole
+
+    def watched(self, target, label, ref, *rest):
+        tool = self.cell.backend.tcp_pose
+        in_hand = lambda: (P.inverse(tool()) @ self.cell.pose(self.believed_held))[2, 3]  # noqa: E731
+        before = in_hand()
+        found = search(self, target, label, ref, *rest)
+        held_at = tool() @ self.grip[1]  # where the part is had it not slipped since the grasp
+        seen.append((found, in_hand() - before, self.cell.pose(self.believed_held)[2, 3] - held_at[2, 3]))
+        return found
+
+    monkeypatch.setattr(executor.CellExecutor, "_search_hole", watched)
+    record = episode((0, "insert_one", 2.0))
+    jams = [e["above_mm"] for e in record["events"] if e["event"] == "jammed"]
+    assert jams and max(jams) > 8, jams  # the stem met the rim, well above the seat
+    for found, slip, off in seen:
+        assert abs(slip) < 0.002, f"the part slid {slip * 1000:.1f} mm in the grasp during the search"
+        if found is not None:
+            assert abs(off) < 0.003, f"found, but the part is {off * 1000:.1f} mm off where the hand holds it"
+    assert record["success"]

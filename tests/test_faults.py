@@ -103,7 +103,6 @@ def test_malformed_fault_is_refused(text):
         parse_fault(text)
 
 
-
 def test_the_hole_search_never_pushes_the_jammed_part_down_through_the_fingers(monkeypatch):
     """A stem on the rim stops 10-15 mm above its seat. The search once moved unguarded from there to
     4 mm over the seat, so the part slid up in the grasp, the tool reached the seat's height and the

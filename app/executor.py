@@ -77,7 +77,7 @@ OPEN_WIDTH = 2 * FINGER_STROKE  # m: the fingers' full opening
 JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
 RETREAT = 0.05  # m straight up after a jam, before anything else moves
 SEARCH_RADII = (0.0008, 0.0016, 0.0024, 0.0032)  # m: spiral rings tried after a jam (chamfer 1.5 mm)
-SEARCH_LIFT = 0.004  # m lifted between two tries, enough to clear the rim
+SEARCH_LIFT = 0.004  # m over the height the jam stopped at, where each try starts: clear of the rim
 # m lifted, the part still held, before the fingers open on a part a guarded descent set down: it is let
 # go unloaded. Pressed onto its seat, a part tilted a degree in the grasp wedges its rim 0.3-0.7 mm into
 # the board, and the opening fingers' friction then walks it up out of the hole (oracle, bench/solve

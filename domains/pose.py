@@ -68,9 +68,9 @@ def yaw(pose: np.ndarray) -> float:
 
 def stands(pose: np.ndarray) -> bool:
     """Whether an object's pose in a surface frame stands on its foot: its axis within 8 degrees of the
-    surface normal, as every standing rest leaves a button, where a lying one is turned 90 degrees. The
-    one test that perception's fitting and its resting rules tell standing and lying readings apart by,
-    kept in one place so the two cannot drift apart."""
+    surface normal, as every standing rest leaves a button and a board lies flat, where a lying button
+    is turned 90 degrees. The one test that perception's edge fits and its resting rules tell standing
+    and lying readings apart by, kept in one place so they cannot drift apart."""
     return bool(pose[2, 2] >= 0.99)
 
 

@@ -392,7 +392,7 @@ class EdgeAligner:
         is searched again from half a slot pitch along its length either way, and the best kept: the
         network's centre of a board can be 25-30 mm off, beyond the first stage's reach, and the search
         then settles half a pitch along, the outline's ends between the true ones."""
-        if label not in BOARDS or pose[2, 2] < 0.99:
+        if label not in BOARDS or not P.stands(pose):
             return pose
         moved, before, after = self._search(_board_points(label, pose, self.camera), pose, BOARD_STAGES)
         if after > BOARD_RETRY_PX:
@@ -414,7 +414,7 @@ class EdgeAligner:
         smaller mean edge distance over its points inside the image wins by LENGTH_MARGIN_PX (points
         beyond the edge say nothing about either length), else the network's label stands; so it does
         where the other's fit, too, is beyond BOARD_SEEN_PX (no board there to measure)."""
-        if label not in BOARDS or pose[2, 2] < 0.99:
+        if label not in BOARDS or not P.stands(pose):
             return label, pose, None
         own = self.in_frame_cost(_board_points(label, pose, self.camera), pose)
         best, alternative = (own, label, pose), None
@@ -437,7 +437,7 @@ class EdgeAligner:
         """The other board's fit on a fitted board's holes, however it compares: (label, pose, its
         mean edge distance less this one's, px), as `board_length`'s alternative; None for a part that
         is no flat board."""
-        if label not in BOARDS or pose[2, 2] < 0.99:
+        if label not in BOARDS or not P.stands(pose):
             return None
         own = self.in_frame_cost(_board_points(label, pose, self.camera), pose)
         other = next(b for b in BOARDS if b != label)
@@ -472,7 +472,7 @@ class EdgeAligner:
         along, which fits the image's holes as well as the true one); the least joint edge distance
         wins, the standstill on a tie."""
         spec = BOARDS.get(label)
-        if spec is None or pose[2, 2] < 0.99 or not buttons:
+        if spec is None or not P.stands(pose) or not buttons:
             return pose
         slots_x = np.array([off[0, 3] for off in spec.slot_offsets().values()])
         pitch = float(np.min(np.diff(np.sort(slots_x))))
@@ -514,7 +514,7 @@ class EdgeAligner:
     def button(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A button standing on the table, slid onto its face rim."""
         model = _body(label)
-        if model not in BUTTONS or pose[2, 2] < 0.99:
+        if model not in BUTTONS or not P.stands(pose):
             return pose
         return self._note(label, pose, *self._search(_button_points(model, pose, self.camera), pose, BUTTON_STAGES))
 

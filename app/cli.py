@@ -340,7 +340,7 @@ def cmd_perceive(args) -> int:
     import cv2
 
     from perception.backgrounds import load_calibration
-    from perception.photo import PhotoError, perceive_photo, write_outputs
+    from perception.photo import PhotoError, perceive_photos, write_outputs
 
     if not args.calibration:
         raise CalibrationError("perceive needs --calibration FILE (OpenCV YAML or JSON with K, distortion, size)")
@@ -370,27 +370,28 @@ def cmd_perceive(args) -> int:
     if args.region:
         region = _region(args.region)
         workspace = (tuple(region.x), tuple(region.y))
-    for path, rgb, out in photos:
-        try:
-            result = perceive_photo(
-                rgb,
-                calibration,
-                args.objects,
-                Path(args.checkpoint) if args.checkpoint else None,
-                args.marker_id,
-                args.marker_size,
-                workspace,
-            )
-        except (PhotoError, FileNotFoundError) as exc:
-            raise PerceptionError(f"{path}: {exc}") from exc
-        paths = write_outputs(result, out, path.name)
-        if len(photos) > 1:
-            print(f"{path.name}:")
-        for d in result.detections:
-            xyz = ", ".join(f"{v * 1000:.1f}" for v in d.pose[:3, 3])
-            print(f"{d.label:>15} {d.name or '(ambiguous)':>15}  score {d.score:.2f}  table xyz ({xyz}) mm")
-        print("predicates: " + ", ".join(result.predicates))
-        print("wrote " + ", ".join(str(p) for p in paths.values()))
+    try:
+        results = perceive_photos(
+            [rgb for _, rgb, _ in photos],
+            calibration,
+            args.objects,
+            Path(args.checkpoint) if args.checkpoint else None,
+            args.marker_id,
+            args.marker_size,
+            workspace,
+            names=[str(path) for path, _, _ in photos],
+        )
+        for (path, _, out), result in zip(photos, results, strict=True):
+            paths = write_outputs(result, out, path.name)
+            if len(photos) > 1:
+                print(f"{path.name}:")
+            for d in result.detections:
+                xyz = ", ".join(f"{v * 1000:.1f}" for v in d.pose[:3, 3])
+                print(f"{d.label:>15} {d.name or '(ambiguous)':>15}  score {d.score:.2f}  table xyz ({xyz}) mm")
+            print("predicates: " + ", ".join(result.predicates))
+            print("wrote " + ", ".join(str(p) for p in paths.values()))
+    except (PhotoError, FileNotFoundError) as exc:
+        raise PerceptionError(str(exc)) from exc
     return 0
 
 

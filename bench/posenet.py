@@ -10,15 +10,17 @@ gives the scene manager's predicates against the truth state. Those are first lo
 buttons sit in slots. `--loaded` more scenes (seeds 6000 + i) have every button seated, so at least two sit
 side by side on one board: the state the loop perceives after its second insertion, where a net that reads a
 seated button beside another as an empty slot stops a task (session 18's net, scene 12). `--data` adds the
-test split of an AR dataset. FPS is the plugin end to end (undistortion, marker, crop, network, decode, prior,
-edge alignment, scene manager) on this CPU; `phi0` is timed with untrained weights (speed only: no phi0
-checkpoint is trained on two cores). Speed wants the CPU to itself: `--fps-frames 0` skips it while other jobs
-run, `--only-fps` measures it later into the same results file. About 8 min for `--scenes 30 --ar-images 400`
+test split of an AR dataset. FPS is the plugin end to end (undistortion, marker, crop, network, decode, prior, edge
+alignment, scene manager) on this CPU, one frame at a time and as a camera stream (the next frame's network beside
+this frame's table rules: more frames a second, each as late); `phi0` is timed with untrained weights (speed only:
+no phi0 checkpoint is trained on two cores). Speed wants the CPU to itself: `--fps-frames 0` skips it while other
+jobs run, `--only-fps` measures it later into the same results file. About 8 min for `--scenes 30 --ar-images 400`
 beside nothing else; the 20 loaded scenes add half a minute.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import sys
 import tempfile
@@ -115,7 +117,9 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True, loaded: bool = F
 
 
 def fps(checkpoint: str, frames: int, sensor: bool = True, engine: str = "auto") -> dict:
-    """End-to-end plugin rate on one cell scene (image in memory -> undistortion -> predicates)."""
+    """End-to-end plugin rate on one cell scene (image in memory -> undistortion -> predicates): one
+    frame at a time (`fps`, its median), and as a stream with the next frame looked at meanwhile
+    (`streamed_fps` over all frames, each frame's median latency from its look's start)."""
     from app.cell import Cell
     from app.executor import observe
     from perception.scene import SceneManager
@@ -132,10 +136,20 @@ def fps(checkpoint: str, frames: int, sensor: bool = True, engine: str = "auto")
         manager.state(plugin.perceive(obs))
         times.append(time.perf_counter() - t0)
         network.append(plugin.last["timing"]["network_s"])
+    # the same frames as a camera stream (`PosenetPerception.stream`): the next frame's network runs
+    # while this one's detections are put on the table and turned into predicates
+    latency = []
+    t0 = time.perf_counter()
+    for dets in plugin.stream(itertools.repeat(obs, frames)):
+        manager.state(dets)
+        latency.append(plugin.last["latency_s"])
+    streamed = frames / (time.perf_counter() - t0)
     return {
         "fps": 1.0 / float(np.median(times)),
         "median_ms": float(np.median(times) * 1000),
         "network_ms": float(np.median(network) * 1000),
+        "streamed_fps": streamed,
+        "streamed_latency_ms": float(np.median(latency) * 1000),
         "engine": plugin.last["timing"]["engine"],
         "frames": frames,
     }
@@ -226,6 +240,7 @@ def main() -> None:
                 "phi0, torch eager": fps(phi0, args.fps_frames, sensor, engine="torch"),
             }
             print("fps:", {k: round(v["fps"], 1) for k, v in result["fps"].items()})
+            print("streamed fps:", {k: round(v["streamed_fps"], 1) for k, v in result["fps"].items()})
         if args.only_fps:  # speed alone on the CPU, into the results of an earlier accuracy run
             earlier = json.loads((args.out / f"{name}.json").read_text())
             earlier["fps"] = result["fps"] | {"measured": machine()["date"] + ", alone, --only-fps"}

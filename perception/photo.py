@@ -9,6 +9,7 @@ the object set as the inventory.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,16 +51,21 @@ def trained_intrinsics(config: dict) -> Intrinsics:
     return Intrinsics(int(cam["width"]), int(cam["height"]), cam["fx"], cam["fy"], cam["cx"], cam["cy"])
 
 
-def perceive_photo(
-    image_rgb: np.ndarray,
+def perceive_photos(
+    images: Sequence[np.ndarray],
     calibration: Intrinsics,
     objects: str = "buttons",
     checkpoint: Path | None = None,
     marker_id: int = 0,
     marker_size: float = 0.06,
     workspace: tuple | None = None,
-) -> PhotoResult:
-    """`workspace`: ((x0, x1), (y0, y1)) m in the marker frame where parts may lie (the network's crop);
+    names: Sequence[str] | None = None,
+) -> Iterator[PhotoResult]:
+    """Photos of one camera, in order, perceived as a stream: one network loaded for all of them, and
+    the next photo's network run while this one's detections are put on the table
+    (`PosenetPerception.stream`). Every photo is resampled and its marker found before any is
+    perceived, so a photo without a marker is refused (named by `names`) before any work is done.
+    `workspace`: ((x0, x1), (y0, y1)) m in the marker frame where parts may lie (the network's crop);
     None: the region its training images placed them in."""
     from perception.aruco import MarkerNotFoundError, detect
     from perception.plugin import Observation
@@ -70,24 +76,32 @@ def perceive_photo(
         raise PhotoError(f"unknown object set {objects!r}; available: {', '.join(OBJECT_SETS)}")
     plugin = PosenetPerception(checkpoint, marker_id=marker_id, marker_size=marker_size)
     target = trained_intrinsics(plugin.predictor.config)
-    rgb = resample(image_rgb, calibration, target)
-    try:
-        T_cam_table = detect(rgb, target.K, target.distortion, marker_id, marker_size).camera_to_marker
-    except MarkerNotFoundError as exc:
-        raise PhotoError(f"no table in the photo: {exc} (the marker must be visible)") from exc
     inventory = tuple(OBJECT_SETS[objects])
-    # the table (marker) frame is the world here: the marker sits at its origin, the camera where it says
-    obs = Observation(
-        inventory=inventory,
-        image=rgb,
-        intrinsics=target,
-        camera_pose=np.linalg.inv(T_cam_table),
-        marker_pose=np.eye(4),
-        workspace=workspace,
-    )
-    dets = plugin.perceive(obs)
-    state = SceneManager(inventory).state(dets) if objects == "buttons" else frozenset()
-    return PhotoResult(dets, plugin.last["raw"], sorted(str(a) for a in state), T_cam_table, rgb, target)
+    names = list(names) if names is not None else [""] * len(images)
+    seen = []
+    for name, image in zip(names, images, strict=True):
+        which = f"{name}: " if name else ""
+        try:
+            rgb = resample(image, calibration, target)
+            T_cam_table = detect(rgb, target.K, target.distortion, marker_id, marker_size).camera_to_marker
+        except MarkerNotFoundError as exc:
+            raise PhotoError(f"{which}no table in the photo: {exc} (the marker must be visible)") from exc
+        except PhotoError as exc:
+            raise PhotoError(f"{which}{exc}") from exc
+        # the table (marker) frame is the world here: the marker sits at its origin, the camera where it says
+        obs = Observation(
+            inventory=inventory,
+            image=rgb,
+            intrinsics=target,
+            camera_pose=np.linalg.inv(T_cam_table),
+            marker_pose=np.eye(4),
+            workspace=workspace,
+        )
+        seen.append((obs, T_cam_table))
+    manager = SceneManager(inventory) if objects == "buttons" else None
+    for (obs, T_cam_table), dets in zip(seen, plugin.stream(o for o, _ in seen), strict=True):
+        state = manager.state(dets) if manager is not None else frozenset()
+        yield PhotoResult(dets, plugin.last["raw"], sorted(str(a) for a in state), T_cam_table, obs.image, target)
 
 
 def write_outputs(result: PhotoResult, out: Path, image_name: str = "photo") -> dict[str, Path]:

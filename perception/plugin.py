@@ -9,6 +9,7 @@ never imports torch; a plugin that fails to import is reported with the reason, 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 from typing import Any, Protocol
@@ -69,6 +70,14 @@ class Perception(ABC):
     @abstractmethod
     def perceive(self, observation: Observation, truth: TruthSource | None = None) -> list[Detection]:
         """Detections for one observation."""
+
+    def stream(
+        self, observations: Iterable[Observation], truth: TruthSource | None = None
+    ) -> Iterator[list[Detection]]:
+        """Detections for each observation of a camera stream, in order. One at a time here; a plugin
+        whose work splits across cores overlaps consecutive frames (posenet)."""
+        for observation in observations:
+            yield self.perceive(observation, truth)
 
 
 def available() -> dict[str, str]:

@@ -83,3 +83,39 @@ def test_perceive_refuses_a_photo_without_marker_and_a_missing_calibration(photo
     calib = str(folder / "calib.json")
     assert main(["perceive", str(blank), "--calibration", calib, "--region", "the table", "--out", str(tmp_path)]) == 2
     assert "--region 'the table'" in capsys.readouterr().err
+
+
+def test_a_folder_of_photos_is_perceived_as_a_stream_each_as_it_would_be_alone(photo, tmp_path, capsys):
+    """`teachcell perceive DIR` loads one network for the folder and streams the photos through it
+    (the next one's network beside this one's table rules): each photo's detections are the ones it
+    gets perceived alone, to a step of the edge alignment. A photo without its marker anywhere in the
+    folder is refused by name before any photo is perceived."""
+    folder, _, _, image = photo
+    calib = str(folder / "calib.json")
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    with Cell(random_scene(6, allow_side=False)) as cell:
+        other = distorted_photo(cell)
+    for name, rgb in (("a.png", image), ("b.png", other), ("c.png", image[:, ::-1].copy())):
+        cv2.imwrite(str(frames / name), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    # the mirrored photo's marker reads as no marker: a folder holding it is refused, naming it
+    assert main(["perceive", str(frames), "--calibration", calib, "--out", str(tmp_path / "refused")]) == 2
+    assert "c.png" in capsys.readouterr().err and not (tmp_path / "refused").exists()
+    (frames / "c.png").unlink()
+    cv2.imwrite(str(frames / "c.png"), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    assert main(["perceive", str(frames), "--calibration", calib, "--out", str(tmp_path / "streamed")]) == 0
+    for name in ("a", "b", "c"):
+        alone = tmp_path / f"alone_{name}"
+        assert main(["perceive", str(frames / f"{name}.png"), "--calibration", calib, "--out", str(alone)]) == 0
+        want = json.loads((alone / "detections.json").read_text())["detections"]
+        have = json.loads((tmp_path / "streamed" / name / "detections.json").read_text())["detections"]
+        assert [(d["label"], d["name"]) for d in have] == [(d["label"], d["name"]) for d in want]
+        assert np.allclose([d["score"] for d in have], [d["score"] for d in want], atol=5e-3)
+        # the one network remembers where the fixed camera's markers were and looks there first, which
+        # moves their corners, and so the table, by micrometres; through the edge alignment's grid (0.1
+        # to 0.25 mm a step) that may move a part a step or two, and no more
+        pairs = zip(have, want, strict=True)
+        moved = [np.abs(np.subtract(h["pose_table"], w["pose_table"]))[:3, 3].max() for h, w in pairs]
+        assert want and max(moved) < 5e-4, moved  # each photo shows parts, each where it is seen alone
+    streamed = {n: json.loads((tmp_path / "streamed" / n / "detections.json").read_text()) for n in "ab"}
+    assert streamed["a"]["detections"] != streamed["b"]["detections"]  # two scenes, two readings

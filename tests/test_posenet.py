@@ -729,3 +729,56 @@ def test_onnx_engine_runs_the_checkpoints_own_network(run, tmp_path):
     assert graph.predict(image, K, T)[1]["engine"] == "onnxruntime"
     with pytest.raises(ValueError, match="unknown posenet engine 'tensorrt'; available: auto, onnxruntime, torch"):
         Predictor(out / "model.pt", engine="tensorrt")
+
+
+def test_a_streamed_camera_gets_each_frames_detections_as_one_at_a_time_with_the_next_looked_at_meanwhile():
+    """`stream` overlaps the next frame's network with this frame's table rules, and must change
+    nothing: three cell scenes, the middle one with its markers covered (the table remembered from the
+    frame before frames it, so frames must be looked at in order), give the detections `perceive`
+    gives one at a time; and the second frame's look starts before the first frame's reading ends."""
+    import threading
+    from dataclasses import replace
+
+    from app.executor import observe
+    from app.scene import random_scene
+    from perception.aruco import find_markers
+    from perception.posenet.plugin import PosenetPerception, default_checkpoint
+
+    frames = []
+    for seed in (3, 5):
+        with Cell(random_scene(seed, allow_side=False)) as cell:
+            frames.append(observe(cell))
+    covered = frames[1].image.copy()
+    for corners in find_markers(covered).values():
+        x0, y0 = (corners.min(axis=0) - 4).astype(int)
+        x1, y1 = (corners.max(axis=0) + 4).astype(int)
+        covered[y0:y1, x0:x1] = 128
+    frames.insert(1, replace(frames[1], image=covered))
+
+    one_at_a_time = PosenetPerception(default_checkpoint())
+    expected = [one_at_a_time.perceive(f) for f in frames]
+    assert one_at_a_time.last["marker_seen"] and len(expected[1]) > 0
+
+    streamed = PosenetPerception(default_checkpoint())
+    events, lock = [], threading.Lock()
+
+    def logged(method, name):
+        def call(look_or_obs, *rest):
+            with lock:
+                events.append((name, "start"))
+            out = method(look_or_obs, *rest)
+            with lock:
+                events.append((name, "end"))
+            return out
+
+        return call
+
+    streamed._look = logged(streamed._look, "look")
+    streamed._read = logged(streamed._read, "read")
+    got = list(streamed.stream(frames))
+    assert len(got) == len(frames)
+    for want, have in zip(expected, got, strict=True):
+        assert [(d.label, d.name, d.score) for d in want] == [(d.label, d.name, d.score) for d in have]
+        for a, b in zip(want, have, strict=True):
+            assert np.allclose(a.pose, b.pose, atol=1e-9)
+    assert events.index(("look", "start"), 2) < events.index(("read", "end"))  # frame 2 looked at meanwhile

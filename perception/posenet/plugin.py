@@ -13,7 +13,9 @@ ambiguous (no name), never guessed.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+import time
+from collections.abc import Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -50,6 +52,23 @@ class SeenTable:
         if self.marker_pose is None or observation.marker_pose is None:
             return self.marker_pose is None and observation.marker_pose is None
         return bool(np.allclose(self.marker_pose, observation.marker_pose))
+
+
+@dataclass(frozen=True)
+class _Look:
+    """One frame as far as the network takes it (`PosenetPerception._look`): the pinhole image and
+    intrinsics, the table's frame, the edge field being drawn, and the detections in the camera frame."""
+
+    image: np.ndarray
+    intrinsics: object
+    T_cam_table: np.ndarray
+    field: Future | None
+    marker_seen: bool
+    seen_markers: list
+    found: list
+    timing: dict
+    acting: float
+    started: float  # time.perf_counter() when the frame's look began
 
 
 def default_checkpoint() -> Path | None:
@@ -176,6 +195,32 @@ class PosenetPerception(Perception):
         self.last: dict = {}
 
     def perceive(self, observation: Observation, truth: TruthSource | None = None) -> list[Detection]:
+        return self._read(self._look(observation), observation)
+
+    def stream(
+        self, observations: Iterable[Observation], truth: TruthSource | None = None
+    ) -> Iterator[list[Detection]]:
+        """`perceive` over a camera stream, with the next frame's network running while this frame's
+        detections are put on the table: the network and the marker (ONNX Runtime and OpenCV let go
+        of the interpreter) on one core, the table rules (Python) on the other. The same detections,
+        frame for frame, as `perceive` one at a time; more frames a second, each as late as before.
+        Frames are looked at in order, so the marker remembered from one frame frames the next."""
+        frames = iter(observations)
+        current = next(frames, None)
+        if current is None:
+            return
+        ahead = self._lookahead().submit(self._look, current)
+        for following in frames:
+            look = ahead.result()
+            ahead = self._lookahead().submit(self._look, following)
+            yield self._read(look, current)
+            current = following
+        yield self._read(ahead.result(), current)
+
+    def _look(self, observation: Observation) -> _Look:
+        """The frame's network detections in the camera frame, framed by its marker: what needs only
+        the image, its calibration and the marker remembered from the frames before."""
+        started = time.perf_counter()
         if observation.image is None or observation.intrinsics is None or observation.camera_pose is None:
             raise ValueError("posenet needs the camera image, its intrinsics and the camera's calibrated pose")
         k, image = observation.intrinsics, observation.image
@@ -223,6 +268,12 @@ class PosenetPerception(Perception):
         acting = self.predictor.preset.score_threshold if self.score_threshold is None else self.score_threshold
         region = region_box(*observation.workspace) if observation.workspace else None
         found, timing = self.predictor.predict(image, K, T_cam_table, min(acting, RECALL_FLOOR), region)
+        return _Look(image, k, T_cam_table, field, marker_seen, seen_markers, found, timing, acting, started)
+
+    def _read(self, look: _Look, observation: Observation) -> list[Detection]:
+        """A frame's network detections put on the table, read and named: the acting path."""
+        image, k, K, T_cam_table, field = look.image, look.intrinsics, look.intrinsics.K, look.T_cam_table, look.field
+        found, acting, seen_markers = look.found, look.acting, look.seen_markers
         # before the prior, which seats buttons on the boards it is given and aligns one board per name
         T_table_cam = np.linalg.inv(T_cam_table)
         on_marker = [on_seen_marker(d.t, T_table_cam, seen_markers) for d in found]
@@ -247,19 +298,27 @@ class PosenetPerception(Perception):
         dets = self._name(located, observation.inventory)
         self.last = {
             "raw": raw,
-            "timing": timing,
+            "timing": look.timing,
             "marker_camera": T_cam_table,
-            "marker_seen": marker_seen,
+            "marker_seen": look.marker_seen,
             "marker_ids": [m[0] for m in seen_markers],  # the markers this frame found
             "on_marker": [d.label for d, clash in zip(found, on_marker, strict=True) if clash and d.score >= acting],
             "recalled": [d.label for d in raw if d.score < acting],
             "image": image,  # what the network saw (undistorted), with its pinhole intrinsics
             "intrinsics": k,
+            # from the frame's arrival to its detections: in a stream, its look began while the frame
+            # before was still being read
+            "latency_s": time.perf_counter() - look.started,
         }
         return dets
 
     def _name(self, located, inventory) -> list[Detection]:
         return name_detections(located, inventory)
+
+    def _lookahead(self) -> ThreadPoolExecutor:
+        if getattr(self, "_looker", None) is None:
+            self._looker = ThreadPoolExecutor(1, thread_name_prefix="posenet-look")
+        return self._looker
 
     def _pool(self) -> ThreadPoolExecutor:
         if getattr(self, "_workers", None) is None:

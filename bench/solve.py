@@ -125,6 +125,12 @@ def classify(record: dict) -> str | None:
         return "missed detection"
     if any(v["wrong_class"] for v in goal):
         return "wrong class"
+    if record.get("goals_in_truth") and all(record["goals_in_truth"].values()):
+        # every goal holds in the simulator, but the robot stopped without seeing it: a jam or a miss on
+        # the way was recovered, and what failed is the last look (the oracle's noise reads a truly seated
+        # button unseated in 48 % of looks at 2 mm: bench/seated_noise.py). Records before session 37
+        # lack the truth and were counted under the first event instead.
+        return "goals true, not perceived"
     events = [e["event"] for e in record.get("events", [])]
     if "grasp miss" in events or "lost grasp" in events:
         return "pose error -> grasp miss"
@@ -209,6 +215,7 @@ def episode(
         ],
         "first_look": look,
         "clutter_moved_mm": clutter_moved,
+        "goals_in_truth": report.goals_in_truth,
     }
 
 

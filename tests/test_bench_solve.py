@@ -50,3 +50,17 @@ def test_an_insertion_the_tree_believed_is_told_from_one_it_saw_fail():
     row = summarise([seen, believed, _record(5, [True], [(True, True)])])["noise_0/insert_one"]
     assert row["believed_not_true"] == 1
     assert row["failure_causes"] == {"insertion failed, seen": 1, "effects perceived, not true": 1}
+
+
+def test_a_task_whose_goals_hold_in_truth_but_were_not_seen_is_not_blamed_on_a_recovered_jam():
+    """A jam the hole search recovered, the button seated in truth, and the last look read it unseated
+    (the oracle at 2 mm does in half its looks): the episode failed at the look, not at the jam."""
+    from bench.solve import classify
+
+    jammed = [{"event": "jammed", "label": "6.2 linear move rel. board3_slot3"}]
+    goal = {"is_button_in_slot(red_button, board3_slot3)": True}
+    record = {**_record(6, [True], [(True, True)]), "success": False, "status": "unsolvable", "events": jammed}
+    assert classify({**record, "goals_in_truth": goal}) == "goals true, not perceived"
+    missed = {"is_button_in_slot(red_button, board3_slot3)": False}
+    assert classify({**record, "goals_in_truth": missed}) == "jam at insertion"
+    assert classify(record) == "jam at insertion"  # a record from before the truth was kept

@@ -18,8 +18,9 @@ from app.scene import cell_region
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTTON, seen_as, slot_board
 from domains.learn import WORLD, Move
+from perception.looks import fuse
 from perception.plugin import Detection, Observation, Perception
-from perception.scene import MIN_HELD_WIDTH, SceneManager
+from perception.scene import MIN_HELD_WIDTH, UPRIGHT_TILT, SceneManager
 from skills.ik import UnreachableError
 from skills.motion import CollisionError
 from skills.robot_model import FINGER_STROKE
@@ -84,6 +85,10 @@ SEARCH_LIFT = 0.004  # m over the height the jam stopped at, where each try star
 # three seed 82: the safety button 5 mm up and 13 degrees over when the fingers were open). The stem is
 # 14 mm into the hole, so 1 mm up keeps it there.
 EASE_OFF = 0.001
+# Where one look leaves a button standing nowhere (`CellExecutor._standing_nowhere`), this many more are
+# taken, LOOK_GAP s apart (a new camera frame), and fused (`perception.looks.fuse`)
+EXTRA_LOOKS = 2
+LOOK_GAP = 0.05
 
 
 @dataclass
@@ -133,6 +138,14 @@ class CellExecutor:
         obs = self.observation(with_image=needs_image)
         truth = self.cell if self.perception.uses_simulator_truth else None
         self.detections = self.perception.perceive(obs, truth)
+        if self._standing_nowhere(self.detections):
+            looks = [self.detections]
+            for _ in range(EXTRA_LOOKS):
+                self.cell.wait(LOOK_GAP)
+                obs = self.observation(with_image=needs_image)
+                looks.append(self.perception.perceive(obs, truth))
+            self.events.append({"event": "looked again", "looks": len(looks), "for": self._standing_nowhere(looks[0])})
+            self.detections = fuse(looks)
         if self.faults is not None and action:
             self.detections = self.faults.perception(action, self.detections, self.references.get(action))
         self.detections = apply_identities(self.detections, self.identities, obs.inventory)
@@ -149,6 +162,14 @@ class CellExecutor:
         if self.on_perceive is not None:  # an episode recorder: it sees what perception saw, nothing more
             self.on_perceive(obs, self.detections, self._state)
         return self._state
+
+    def _standing_nowhere(self, detections: list[Detection]) -> list[str]:
+        """Buttons seen standing upright where the state gives them no place: neither on the table nor
+        in a seat (a seated one read a few mm off its seat's height). Lying ones are left out: one look
+        tells a lying button well, and it has no place whatever the looks say."""
+        stray = self.scene.unlocated(detections, self.believed_held)
+        upright = np.cos(UPRIGHT_TILT)
+        return [d.name for d in detections if d.name in stray and d.pose[2, 2] > upright]
 
     def perceived_pose(self, name: str) -> np.ndarray | None:
         if name in BUTTONS or name in BOARDS:

@@ -12,10 +12,10 @@ side by side on one board: the state the loop perceives after its second inserti
 seated button beside another as an empty slot stops a task (session 18's net, scene 12). `--data` adds the
 test split of an AR dataset. FPS is the plugin end to end (undistortion, marker, crop, network, decode, prior, edge
 alignment, scene manager) on this CPU, one frame at a time and as a camera stream (the next frame's network beside
-this frame's table rules: more frames a second, each as late); `phi0` is timed with untrained weights (speed only:
-no phi0 checkpoint is trained on two cores). Speed wants the CPU to itself: `--fps-frames 0` skips it while other
-jobs run, `--only-fps` measures it later into the same results file. About 8 min for `--scenes 30 --ar-images 400`
-beside nothing else; the 20 loaded scenes add half a minute.
+this frame's table rules: more frames a second, each a little later); `phi0` is timed with untrained weights (speed
+only: no phi0 checkpoint is trained on two cores). Speed wants the CPU to itself: `--fps-frames 0` skips it while
+other jobs run, `--only-fps` measures it later into the same results file. About 8 min for `--scenes 30 --ar-images
+400` beside nothing else; the 20 loaded scenes add half a minute.
 """
 
 from __future__ import annotations

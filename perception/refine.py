@@ -204,7 +204,7 @@ def _board_points(name: str, pose: np.ndarray, camera: np.ndarray) -> np.ndarray
     return np.vstack(pts)
 
 
-@numba.njit(parallel=True, cache=True, fastmath=True)
+@numba.njit(parallel=True, cache=True, fastmath=True, nogil=True)
 def _mean_distances(cam, shift, padded, w, h, fx, fy, cx, cy):  # pragma: no cover - compiled
     """Mean field value of every pose candidate: cam (turns, 3, points) in the camera frame for the
     unshifted candidate of each turn (coordinates apart, so that the loop loads each at unit stride:

@@ -19,6 +19,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from domains.buttons.catalogue import BOARDS, LOOK_ALIKES, UNKNOWN_BUTTON
@@ -203,8 +204,9 @@ class PosenetPerception(Perception):
         """`perceive` over a camera stream, with the next frame's network running while this frame's
         detections are put on the table: the network and the marker (ONNX Runtime and OpenCV let go
         of the interpreter) on one core, the table rules (Python) on the other. The same detections,
-        frame for frame, as `perceive` one at a time; more frames a second, each as late as before.
-        Frames are looked at in order, so the marker remembered from one frame frames the next."""
+        frame for frame, as `perceive` one at a time; more frames a second, each a little later (the
+        two frames share the cores). Frames are looked at in order, so the marker remembered from one
+        frame frames the next."""
         frames = iter(observations)
         current = next(frames, None)
         if current is None:
@@ -213,9 +215,20 @@ class PosenetPerception(Perception):
         for following in frames:
             look = ahead.result()
             ahead = self._lookahead().submit(self._look, following)
-            yield self._read(look, current)
+            yield self._read_beside(look, current)
             current = following
-        yield self._read(ahead.result(), current)
+        yield self._read_beside(ahead.result(), current)
+
+    def _read_beside(self, look: _Look, observation: Observation) -> list[Detection]:
+        """`_read` on one core while the next frame's look has the other: the edge search's compiled
+        kernel, which spreads over every core when it has them to itself, kept to this one (alone on
+        two cores, 16.7 frames/s and 106 ms a frame this way, 15.7 and 126 ms spread over both)."""
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return self._read(look, observation)
+        finally:
+            numba.set_num_threads(threads)
 
     def _look(self, observation: Observation) -> _Look:
         """The frame's network detections in the camera frame, framed by its marker: what needs only

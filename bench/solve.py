@@ -211,7 +211,9 @@ def episode(
         "picks": picks,
         "inserts": inserts,
         "events": [
-            e for e in report.events if e["event"] in ("grasp miss", "lost grasp", "jammed", "fingers stuck", "refused")
+            e
+            for e in report.events
+            if e["event"] in ("grasp miss", "lost grasp", "jammed", "fingers stuck", "refused", "looked again")
         ],
         "first_look": look,
         "clutter_moved_mm": clutter_moved,
@@ -260,6 +262,10 @@ def summarise(records: list[dict]) -> dict:
                 "replans_mean": float(np.mean([r["replans"] for r in rs])),
                 "plan_s_mean": float(np.mean([r["plan_s"] for r in rs])),
                 "episode_wall_s_mean": float(np.mean([r["wall_s"] for r in rs])),
+                # perceptions where one look left a button standing nowhere, and more were fused
+                "looked_again_episodes": _rate(
+                    [any(e["event"] == "looked again" for e in r.get("events", [])) for r in rs]
+                ),
                 "failures": sorted({r["status"] for r in rs if not r["success"]}),
                 "failure_causes": _causes(rs),
             }

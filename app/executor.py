@@ -179,7 +179,24 @@ class CellExecutor:
             return None
         board = slot_board(name)
         board_pose = self.perceived_pose(board.name)
-        return None if board_pose is None else board.slot_poses(board_pose)[name]
+        return None if board_pose is None else self._seat_with_its_button(name, board.slot_poses(board_pose)[name])
+
+    def _seat_with_its_button(self, slot: str, pose: np.ndarray) -> np.ndarray:
+        """A slot the state says a button is seated in, placed by both readings: the board's, and the
+        button's less its seated offset (the hole holds the button to 0.5 mm, so each says where the
+        slot is). With errors of their own, their mean errs less than either (by sqrt 2 where they err
+        alike, as the oracle's noise does); a take-out's grasp is taught relative to the slot. Where
+        perception already seats the button on the board's slot (posenet's support prior), the two
+        agree and nothing moves."""
+        button = next(
+            (a.args[0] for a in self._state if a.predicate == "is_button_in_slot" and a.args[1] == slot), None
+        )
+        seen = None if button is None else self.perceived_pose(button)
+        if seen is None:
+            return pose
+        out = pose.copy()
+        out[:3, 3] = (pose[:3, 3] + seen[:3, 3] - pose[:3, :3] @ BUTTONS[button].seated_offset) / 2
+        return out
 
     # -- acting -------------------------------------------------------------------------------
     def believed_objects(self) -> dict[str, tuple[str, np.ndarray]]:

@@ -11,6 +11,7 @@ from app.cell import Cell
 from app.executor import CellExecutor
 from app.scene import random_scene
 from domains import pose as P
+from domains.buttons.catalogue import slot_board
 from perception.looks import fuse, mean_rotation
 from perception.oracle import OraclePerception
 from perception.plugin import Detection
@@ -78,3 +79,26 @@ def test_a_seated_button_read_off_its_seat_is_looked_at_again_and_read_seated_mo
         fused, fused_calls = seated_share(2)
     assert one_calls == 30 and 30 < fused_calls <= 90  # more looks only where one left a button nowhere
     assert one < 0.6 and fused > one + 0.25, (one, fused)
+
+
+def test_a_seated_buttons_slot_is_placed_by_both_the_board_and_the_button():
+    """A take-out's grasp is taught relative to the slot; where the state seats a button in it, the
+    button's reading says where the slot is as well as the board's, and the executor takes their mean.
+    An empty slot is the board's alone."""
+    from dataclasses import replace
+
+    with Cell(random_scene(1, allow_side=False, slot_probability=1.0)) as cell:
+        executor = CellExecutor(cell, OraclePerception(), SceneManager(cell.scene.object_names))
+        state = executor.perceive()
+        button, slot = next(a.args for a in state if a.predicate == "is_button_in_slot")
+        board = next(d for d in executor.detections if d.name in ("board2", "board3") and slot.startswith(d.name))
+        true_slot = executor.perceived_pose(slot)
+        shifted = board.pose.copy()
+        shifted[:3, 3] += (0.002, 0.0, 0.0)  # the board read 2 mm off, the button where it is
+        executor.detections = [replace(d, pose=shifted) if d is board else d for d in executor.detections]
+        fused = executor.perceived_pose(slot)
+        assert np.allclose(fused[:3, 3] - true_slot[:3, 3], (0.001, 0.0, 0.0), atol=1e-6)
+        empty = next(a.args[0] for a in state if a.predicate == "is_slot_empty")
+        holder = slot_board(empty)
+        seen = next(d.pose for d in executor.detections if d.name == holder.name)
+        assert np.allclose(executor.perceived_pose(empty), holder.slot_poses(seen)[empty])

@@ -14,7 +14,7 @@ Each scene (`app.scene.random_scene` seed i, every button in a slot) is settled 
 then takes `--looks` oracle looks (seeds 0..looks-1, as bench/solve.py seeds its oracle per episode) and
 counts, for every button the noiseless oracle reads seated, the looks that read it seated, and of the
 others which test failed. Writes `bench/results/seated_noise.json`. About 2 s a scene at the defaults
-(30 s for the 20 scenes on 2 cores).
+(30 s for the 20 scenes, one worker).
 """
 
 from __future__ import annotations

@@ -134,6 +134,10 @@ def classify(record: dict) -> str | None:
     events = [e["event"] for e in record.get("events", [])]
     if "grasp miss" in events or "lost grasp" in events:
         return "pose error -> grasp miss"
+    if any(not pick["ok"] for pick in record["picks"]):
+        # the fingers' width read a part held that the simulator's judge does not (one pad on it): the
+        # part stayed where it was, the next look saw the take-out's effects missing, and it was retried
+        return "pose error -> grasp miss"
     if "jammed" in events:
         return "jam at insertion"
     if "fingers stuck" in events:

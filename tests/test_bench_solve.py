@@ -64,3 +64,12 @@ def test_a_task_whose_goals_hold_in_truth_but_were_not_seen_is_not_blamed_on_a_r
     missed = {"is_button_in_slot(red_button, board3_slot3)": False}
     assert classify({**record, "goals_in_truth": missed}) == "jam at insertion"
     assert classify(record) == "jam at insertion"  # a record from before the truth was kept
+
+
+def test_a_pick_false_in_truth_that_the_fingers_did_not_report_is_still_a_grasp_miss():
+    """A take-out retried until the re-plans ran out, its picks false in truth with no miss event (the
+    finger width read a part held): a grasp miss, not "other"."""
+    from bench.solve import classify
+
+    record = {**_record(7, [False, False], []), "success": False, "status": "failed", "believed": False}
+    assert classify(record) == "pose error -> grasp miss"

@@ -20,7 +20,7 @@ from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTT
 from domains.learn import WORLD, Move
 from perception.looks import fuse
 from perception.plugin import Detection, Observation, Perception
-from perception.scene import MIN_HELD_WIDTH, UPRIGHT_TILT, SceneManager
+from perception.scene import MIN_HELD_WIDTH, SceneManager
 from skills.ik import UnreachableError
 from skills.motion import CollisionError
 from skills.robot_model import FINGER_STROKE
@@ -138,13 +138,14 @@ class CellExecutor:
         obs = self.observation(with_image=needs_image)
         truth = self.cell if self.perception.uses_simulator_truth else None
         self.detections = self.perception.perceive(obs, truth)
-        if self._standing_nowhere(self.detections):
+        stray = self._standing_nowhere(self.detections)
+        if stray:
             looks = [self.detections]
             for _ in range(EXTRA_LOOKS):
                 self.cell.wait(LOOK_GAP)
                 obs = self.observation(with_image=needs_image)
                 looks.append(self.perception.perceive(obs, truth))
-            self.events.append({"event": "looked again", "looks": len(looks), "for": self._standing_nowhere(looks[0])})
+            self.events.append({"event": "looked again", "looks": len(looks), "for": stray})
             self.detections = fuse(looks)
         if self.faults is not None and action:
             self.detections = self.faults.perception(action, self.detections, self.references.get(action))
@@ -168,8 +169,7 @@ class CellExecutor:
         in a seat (a seated one read a few mm off its seat's height). Lying ones are left out: one look
         tells a lying button well, and it has no place whatever the looks say."""
         stray = self.scene.unlocated(detections, self.believed_held)
-        upright = np.cos(UPRIGHT_TILT)
-        return [d.name for d in detections if d.name in stray and d.pose[2, 2] > upright]
+        return [d.name for d in detections if d.name in stray and self.scene.upright(d.pose)]
 
     def perceived_pose(self, name: str) -> np.ndarray | None:
         if name in BUTTONS or name in BOARDS:

@@ -24,7 +24,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-
 from bench.common import machine, parser, run_scenes, write_json  # noqa: E402
 
 CAUSES = ("axial", "tilt", "lateral", "double_check")

@@ -221,7 +221,11 @@ class SceneManager:
         return [d.name for d in detections if d.name in BUTTONS and d.name not in placed]
 
     @staticmethod
-    def _upright_on_table(button: str, pose: np.ndarray) -> bool:
+    def upright(pose: np.ndarray) -> bool:
+        """Standing on its stem, not tilted over (within UPRIGHT_TILT of the table's normal), wherever it stands."""
+        return bool(np.arccos(np.clip(pose[2, 2], -1, 1)) < UPRIGHT_TILT)
+
+    @classmethod
+    def _upright_on_table(cls, button: str, pose: np.ndarray) -> bool:
         """Standing on its stem on the table plane (z = 0): not tilted over, not raised on a board."""
-        upright = np.arccos(np.clip(pose[2, 2], -1, 1)) < UPRIGHT_TILT
-        return bool(upright and abs(pose[2, 3] - BUTTONS[button].height / 2) < TABLE_HEIGHT_TOLERANCE)
+        return cls.upright(pose) and bool(abs(pose[2, 3] - BUTTONS[button].height / 2) < TABLE_HEIGHT_TOLERANCE)

@@ -577,9 +577,14 @@ class EdgeAligner:
         return ~behind_boxes(points @ pose[:3, :3].T + pose[:3, 3], self.camera, boxes)
 
     def _lying_start(self, model: str, pose: np.ndarray) -> np.ndarray:
+        """The coarse stage's best pose over every starting turn (`_lying_starts`)."""
+        return min(self._lying_starts(model, pose), key=lambda s: s[1])[0]
+
+    def _lying_starts(self, model: str, pose: np.ndarray) -> list[tuple[np.ndarray, float]]:
         """The coarse stage of a lying button's search in one compiled call: twelve starting turns 30
         degrees apart, each with its own outline (padded to one length by repeating points) and turned
-        by the stage's steps, against every planar move."""
+        by the stage's steps, against every planar move. Returns each starting turn's best (pose, mean
+        edge px)."""
         reach, step, turn_reach, turn_step = LYING_STAGES[0]
         starts = _turns(pose[:3, :3], np.radians(np.arange(0, 360, 30)))
         outlines = []
@@ -596,10 +601,36 @@ class EdgeAligner:
         x, y = np.meshgrid(grid, grid, indexing="ij")
         offsets = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
         values = self._outline_costs(local, rotations, pose[:3, 3], offsets)
-        t, m = np.unravel_index(int(np.argmin(values)), values.shape)
-        best = _with_rotation(pose, rotations[t])
-        best[:3, 3] = pose[:3, 3] + offsets[m]
-        return best
+        per_start = values.reshape(len(starts), len(steps) * len(offsets))
+        out = []
+        for k, row in enumerate(per_start):
+            t, m = divmod(int(np.argmin(row)), len(offsets))
+            best = _with_rotation(pose, rotations[k * len(steps) + t])
+            best[:3, 3] = pose[:3, 3] + offsets[m]
+            out.append((best, float(row.min())))
+        return out
+
+    def lying_alternatives(self, label: str, pose: np.ndarray, count: int = 3) -> list[tuple[np.ndarray, float]]:
+        """A lying button's next-best fits: the coarse stage's `count` best starting turns about `pose`
+        (a lying fit, table frame) other than the one it settled from, each refined as `fit` refines
+        its best: [(pose, mean edge px)]. The coarse stage scores every third outline point on a 2 mm
+        grid, and a lying look-alike's basin is narrow: on a fresh near AR set (seed 23, train split)
+        seven lying arrows whose faces showed were fitted 80-110 degrees off, 5-10 mm away, while the
+        true pose, refined, fitted their edges as well or better (1.26-2.11 px against 1.50-2.15).
+        What a wrong fit leaves to tell is its face (`by_the_face`), which then asks for these."""
+        model = _body(label)
+        ranked = sorted(self._lying_starts(model, pose), key=lambda s: s[1])
+        heading = np.arctan2(pose[1, 2], pose[0, 2])  # a lying button's axis, seen from above
+        others = [
+            start
+            for start, _ in ranked
+            if abs(np.angle(np.exp(1j * (np.arctan2(start[1, 2], start[0, 2]) - heading)))) > np.radians(20)
+        ]
+        found = []
+        for start in others[:count]:
+            fitted, _, after = self._search(body_outline(model, start, self.camera), start, LYING_STAGES[1:])
+            found.append((fitted, after))
+        return found
 
     def _outline_costs(
         self, local: np.ndarray, rotations: np.ndarray, centre: np.ndarray, offsets: np.ndarray

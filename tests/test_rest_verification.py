@@ -11,7 +11,7 @@ from app.scene import Placement, SceneSpec
 from domains import pose as P
 from domains.buttons.catalogue import BUTTONS
 from perception.posenet.data import hull_box
-from perception.posenet.resting import by_the_face, prior_poses, read_faces, rest_choice, support_prior
+from perception.posenet.resting import _face_at, by_the_face, prior_poses, read_faces, rest_choice, support_prior
 from perception.refine import EdgeAligner, body_outline
 from perception.visibility import face_visible
 from tests.views import table_view
@@ -140,3 +140,34 @@ def test_a_design_seen_overrules_the_edges_only_from_a_hypothesis_that_fits_them
     name, (pose, _) = by_the_face(aligner, "red_button", fits, "side")
     assert name == expected
     assert pose is fits[expected][0]
+
+
+def _heading_apart(a: np.ndarray, b: np.ndarray) -> float:
+    """How far apart two lying buttons' axes point, seen from above (radians)."""
+    turn = np.arctan2(a[1, 2], a[0, 2]) - np.arctan2(b[1, 2], b[0, 2])
+    return float(abs(np.angle(np.exp(1j * turn))))
+
+
+@pytest.mark.parametrize("off", [(0.0, 0.0), (0.004, 0.003)])
+def test_a_lying_look_alike_fitted_at_a_wrong_turn_is_found_by_its_face(scene, off):
+    """The lying search handed over settled a quarter turn off (as the fresh near AR set's seed 23 showed
+    seven times, 80-110 degrees off and 5-10 mm away): the arrow's face is turned to the camera there
+    but shows no design, and no other hypothesis shows one. Its next-best turns are then refined and
+    read (`EdgeAligner.lying_alternatives`), and the one whose face shows the design is taken."""
+    image, K, T_cam_table, truth = scene
+    aligner = EdgeAligner(image, K, T_cam_table)
+    arrow = truth["arrow_button"]
+    wrong = arrow.copy()
+    wrong[:3, :3] = P.rot_z(-np.pi / 2)[:3, :3] @ arrow[:3, :3]
+    wrong[:2, 3] += off
+    handed = aligner.fit("arrow_button", "side", wrong, whole_turn=False)
+    reading = _face_at(aligner, handed[0])
+    assert reading is not None and not reading.shows_a_design()  # turned to the camera, no design on it
+    assert _heading_apart(handed[0], arrow) > np.radians(45)
+    upright = next(r for r in BUTTONS["arrow_button"].resting_poses if r.name == "upright")
+    standing = support_prior("arrow_button", arrow, np.linalg.inv(T_cam_table), rest=upright)
+    fits = {"side": handed, "upright": aligner.fit("arrow_button", "upright", standing)}
+    name, (pose, cost) = by_the_face(aligner, "arrow_button", fits, "side")
+    assert name == "side" and np.linalg.norm(pose[:3, 3] - arrow[:3, 3]) < 0.001
+    assert _heading_apart(pose, arrow) < np.radians(5)
+    assert _face_at(aligner, pose).shows_a_design() and cost < handed[1]

@@ -733,6 +733,17 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     # the edges' choice: the first hypothesis of that name (a lying one's own end)
     mine = next(h for h in hypotheses if h[0] == chosen)
     showing = [h for h in hypotheses if h[3] is not None and h[3].shows_a_design()]
+    lying = [h for h in hypotheses if h[0] not in STANDING]
+    if not showing and mine[3] is not None and lying:
+        # its face is turned to the camera and shows no design, and no hypothesis shows one: the lying
+        # search may have settled at a wrong turn, so its next-best turns are refined and read too
+        # (only those showing a design join: a design seen is the evidence that overrules the edges)
+        best = min(lying, key=lambda h: h[2])
+        for pose, cost in aligner.lying_alternatives(label, best[1]):
+            reading = _face_at(aligner, pose)
+            if reading is not None and reading.shows_a_design():
+                showing.append((best[0], pose, cost, reading))
+        hypotheses += showing
     if mine[3] is None and turned_to_camera(mine[1]):
         # its face is turned to the camera where the image cuts it: a design another hypothesis reads
         # may be this very face (near AR test split: a red button standing at the image's bottom edge,

@@ -148,21 +148,26 @@ def _heading_apart(a: np.ndarray, b: np.ndarray) -> float:
     return float(abs(np.angle(np.exp(1j * turn))))
 
 
-@pytest.mark.parametrize("off", [(0.0, 0.0), (0.004, 0.003)])
-def test_a_lying_look_alike_fitted_at_a_wrong_turn_is_found_by_its_face(scene, off):
+@pytest.mark.parametrize(
+    "turn, off, face_to_camera",
+    [(-np.pi / 2, (0.0, 0.0), True), (-np.pi / 2, (0.004, 0.003), True), (np.pi / 2, (0.0, 0.0), False)],
+)
+def test_a_lying_look_alike_fitted_at_a_wrong_turn_is_found_by_its_face(scene, turn, off, face_to_camera):
     """The lying search handed over settled a quarter turn off (as the fresh near AR set's seed 23 showed
-    seven times, 80-110 degrees off and 5-10 mm away): the arrow's face is turned to the camera there
-    but shows no design, and no other hypothesis shows one. Its next-best turns are then refined and
-    read (`EdgeAligner.lying_alternatives`), and the one whose face shows the design is taken."""
+    seven times, 80-110 degrees off and 5-10 mm away): there the arrow's face is turned to the camera
+    but shows no design, or is turned away from a network that named the design (it calls a hidden face
+    unknown), and no other hypothesis shows one. Its next-best turns are then refined and read
+    (`EdgeAligner.lying_alternatives`), and the one whose face shows the design is taken. Named
+    unknown_button, a face turned away is no reason to look again, and the fit stands."""
     image, K, T_cam_table, truth = scene
     aligner = EdgeAligner(image, K, T_cam_table)
     arrow = truth["arrow_button"]
     wrong = arrow.copy()
-    wrong[:3, :3] = P.rot_z(-np.pi / 2)[:3, :3] @ arrow[:3, :3]
+    wrong[:3, :3] = P.rot_z(turn)[:3, :3] @ arrow[:3, :3]
     wrong[:2, 3] += off
     handed = aligner.fit("arrow_button", "side", wrong, whole_turn=False)
     reading = _face_at(aligner, handed[0])
-    assert reading is not None and not reading.shows_a_design()  # turned to the camera, no design on it
+    assert (reading is not None) == face_to_camera and not (reading and reading.shows_a_design())
     assert _heading_apart(handed[0], arrow) > np.radians(45)
     upright = next(r for r in BUTTONS["arrow_button"].resting_poses if r.name == "upright")
     standing = support_prior("arrow_button", arrow, np.linalg.inv(T_cam_table), rest=upright)
@@ -171,3 +176,6 @@ def test_a_lying_look_alike_fitted_at_a_wrong_turn_is_found_by_its_face(scene, o
     assert name == "side" and np.linalg.norm(pose[:3, 3] - arrow[:3, 3]) < 0.001
     assert _heading_apart(pose, arrow) < np.radians(5)
     assert _face_at(aligner, pose).shows_a_design() and cost < handed[1]
+    if not face_to_camera:
+        name, (pose, _) = by_the_face(aligner, "unknown_button", fits, "side")
+        assert name == "side" and pose is handed[0]

@@ -154,11 +154,11 @@ def _heading_apart(a: np.ndarray, b: np.ndarray) -> float:
 )
 def test_a_lying_look_alike_fitted_at_a_wrong_turn_is_found_by_its_face(scene, turn, off, face_to_camera):
     """The lying search handed over settled a quarter turn off (as the fresh near AR set's seed 23 showed
-    seven times, 80-110 degrees off and 5-10 mm away): there the arrow's face is turned to the camera
-    but shows no design, or is turned away from a network that named the design (it calls a hidden face
-    unknown), and no other hypothesis shows one. Its next-best turns are then refined and read
-    (`EdgeAligner.lying_alternatives`), and the one whose face shows the design is taken. Named
-    unknown_button, a face turned away is no reason to look again, and the fit stands."""
+    seven times, 80-110 degrees off and 5-10 mm away): where the arrow's face is turned to the camera
+    there but shows no design, and no other hypothesis shows one, its next-best turns are refined and
+    read (`EdgeAligner.lying_alternatives`), and the one whose face shows the design is taken. Where the
+    fit turns the face away, nothing says it is wrong (the network's naming the design did not: asked
+    there too, the fresh near sets lost hidden-faced look-alikes), and it stands."""
     image, K, T_cam_table, truth = scene
     aligner = EdgeAligner(image, K, T_cam_table)
     arrow = truth["arrow_button"]
@@ -173,9 +173,9 @@ def test_a_lying_look_alike_fitted_at_a_wrong_turn_is_found_by_its_face(scene, t
     standing = support_prior("arrow_button", arrow, np.linalg.inv(T_cam_table), rest=upright)
     fits = {"side": handed, "upright": aligner.fit("arrow_button", "upright", standing)}
     name, (pose, cost) = by_the_face(aligner, "arrow_button", fits, "side")
+    if not face_to_camera:
+        assert name == "side" and pose is handed[0]
+        return
     assert name == "side" and np.linalg.norm(pose[:3, 3] - arrow[:3, 3]) < 0.001
     assert _heading_apart(pose, arrow) < np.radians(5)
     assert _face_at(aligner, pose).shows_a_design() and cost < handed[1]
-    if not face_to_camera:
-        name, (pose, _) = by_the_face(aligner, "unknown_button", fits, "side")
-        assert name == "side" and pose is handed[0]

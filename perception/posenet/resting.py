@@ -734,13 +734,13 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
     mine = next(h for h in hypotheses if h[0] == chosen)
     showing = [h for h in hypotheses if h[3] is not None and h[3].shows_a_design()]
     lying = [h for h in hypotheses if h[0] not in STANDING]
-    # the network names the design only where it saw a face (a hidden one it was taught to call unknown)
-    named_away = label in LOOK_ALIKES and mine[3] is None and not turned_to_camera(mine[1])
-    if not showing and lying and (mine[3] is not None or named_away):
-        # its face is turned to the camera and shows no design, or turned away from a network that saw
-        # a design, and no hypothesis shows one: the lying search may have settled at a wrong turn, so
-        # its next-best turns are refined and read too (only those showing a design join: a design
-        # seen is the evidence that overrules the edges)
+    if not showing and mine[3] is not None and lying:
+        # its face is turned to the camera and shows no design, and no hypothesis shows one: the lying
+        # search may have settled at a wrong turn, so its next-best turns are refined and read too
+        # (only those showing a design join: a design seen is the evidence that overrules the edges).
+        # Not where the fit turns the face away, even from a network that named the design: asked
+        # there too, the fresh near sets lost 1 and 4 hidden-faced look-alikes to a design read
+        # through a wrong pose (seed 27: 99.01 -> 98.96 %, seed 23's unknown_button 97.3 -> 96.0 %)
         best = min(lying, key=lambda h: h[2])
         for pose, cost in aligner.lying_alternatives(label, best[1]):
             reading = _face_at(aligner, pose)

@@ -40,6 +40,10 @@ LYING_STAGES = (  # the first from each of twelve starting turns 30 degrees apar
     (0.003, 0.001, np.radians(6), np.radians(2)),
     (0.001, 0.00025, np.radians(2), np.radians(0.5)),
 )
+# `EdgeAligner.lying_alternatives`: this many of the coarse stage's next-best starting turns, each at least
+# LYING_APART from the fit's heading (nearer, it is the fit's own basin)
+LYING_ALTERNATIVES = 3
+LYING_APART = np.radians(20)
 SEATED_STAGES = ((0.002, 0.0005, 0.0, 0.0),)  # the slot fixes a seated button up to the board's own error
 # a board moved with the buttons in its slots (`EdgeAligner.board_holding`): from where it was fitted and
 # from where the buttons' detected centres put it, a few mm of slack for the centres' own error
@@ -610,7 +614,9 @@ class EdgeAligner:
             out.append((best, float(row.min())))
         return out
 
-    def lying_alternatives(self, label: str, pose: np.ndarray, count: int = 3) -> list[tuple[np.ndarray, float]]:
+    def lying_alternatives(
+        self, label: str, pose: np.ndarray, count: int = LYING_ALTERNATIVES
+    ) -> list[tuple[np.ndarray, float]]:
         """A lying button's next-best fits: the coarse stage's `count` best starting turns about `pose`
         (a lying fit, table frame) other than the one it settled from, each refined as `fit` refines
         its best: [(pose, mean edge px)]. The coarse stage scores every third outline point on a 2 mm
@@ -624,7 +630,7 @@ class EdgeAligner:
         others = [
             start
             for start, _ in ranked
-            if abs(np.angle(np.exp(1j * (np.arctan2(start[1, 2], start[0, 2]) - heading)))) > np.radians(20)
+            if abs(np.angle(np.exp(1j * (np.arctan2(start[1, 2], start[0, 2]) - heading)))) > LYING_APART
         ]
         found = []
         for start in others[:count]:

@@ -615,15 +615,16 @@ class EdgeAligner:
         return out
 
     def lying_alternatives(
-        self, label: str, pose: np.ndarray, count: int = LYING_ALTERNATIVES
+        self, label: str, name: str, pose: np.ndarray, count: int = LYING_ALTERNATIVES
     ) -> list[tuple[np.ndarray, float]]:
         """A lying button's next-best fits: the coarse stage's `count` best starting turns about `pose`
-        (a lying fit, table frame) other than the one it settled from, each refined as `fit` refines
-        its best: [(pose, mean edge px)]. The coarse stage scores every third outline point on a 2 mm
-        grid, and a lying look-alike's basin is narrow: on a fresh near AR set (seed 23, train split)
-        seven lying arrows whose faces showed were fitted 80-110 degrees off, 5-10 mm away, while the
-        true pose, refined, fitted their edges as well or better (1.26-2.11 px against 1.50-2.15).
-        What a wrong fit leaves to tell is its face (`by_the_face`), which then asks for these."""
+        (its fit as lying hypothesis `name`, table frame) other than the one it settled from, each
+        refined by `fit` as it refines its best: [(pose, mean edge px)]. The coarse stage scores every
+        third outline point on a 2 mm grid, and a lying look-alike's basin is narrow: on a fresh near
+        AR set (seed 23, train split) seven lying arrows whose faces showed were fitted 80-110 degrees
+        off, 5-10 mm away, while the true pose, refined, fitted their edges as well or better
+        (1.26-2.11 px against 1.50-2.15). What a wrong fit leaves to tell is its face (`by_the_face`),
+        which then asks for these."""
         model = _body(label)
         ranked = sorted(self._lying_starts(model, pose), key=lambda s: s[1])
         heading = np.arctan2(pose[1, 2], pose[0, 2])  # a lying button's axis, seen from above
@@ -632,11 +633,7 @@ class EdgeAligner:
             for start, _ in ranked
             if abs(np.angle(np.exp(1j * (np.arctan2(start[1, 2], start[0, 2]) - heading)))) > LYING_APART
         ]
-        found = []
-        for start in others[:count]:
-            fitted, _, after = self._search(body_outline(model, start, self.camera), start, LYING_STAGES[1:])
-            found.append((fitted, after))
-        return found
+        return [self.fit(label, name, start, whole_turn=False) for start in others[:count]]
 
     def _outline_costs(
         self, local: np.ndarray, rotations: np.ndarray, centre: np.ndarray, offsets: np.ndarray

@@ -742,7 +742,7 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
         # there too, the fresh near sets lost 1 and 4 hidden-faced look-alikes to a design read
         # through a wrong pose (seed 27: 99.01 -> 98.96 %, seed 23's unknown_button 97.3 -> 96.0 %)
         best = min(lying, key=lambda h: h[2])
-        for pose, cost in aligner.lying_alternatives(label, best[1]):
+        for pose, cost in aligner.lying_alternatives(label, best[0], best[1]):
             reading = _face_at(aligner, pose)
             if reading is not None and reading.shows_a_design():
                 showing.append((best[0], pose, cost, reading))

@@ -113,8 +113,28 @@ def machine() -> dict[str, Any]:
         "platform": platform.platform(),
         "python": platform.python_version(),
         "cpus": os.cpu_count(),
+        "cpu": cpu(),
         "date": time.strftime("%Y-%m-%d"),
     }
+
+
+def cpu() -> str:
+    """The processor, as far as timings need it: machines of one kind differ by a generation, and the
+    network's time with them (the lite preset's 32 ms a frame on an AVX2 core was 15.5 ms on one with
+    AVX-512 VNNI), so a speed figure is only comparable beside the same line."""
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return platform.processor() or "unknown"
+
+    def field(key: str) -> str:
+        return next((ln.split(":", 1)[1].strip() for ln in info.splitlines() if ln.startswith(key)), "?")
+
+    flags = set(field("flags").split())
+    vector = " ".join(
+        f for f in ("avx2", "avx512f", "avx512_vnni", "avx_vnni", "avx512_bf16", "amx_tile") if f in flags
+    )
+    return f"{field('model name')} (family {field('cpu family')}, model {field('model')}; {vector or 'no AVX2'})"
 
 
 def train_arm(

@@ -127,8 +127,9 @@ def cpu() -> str:
     except OSError:
         return platform.processor() or "unknown"
 
-    def field(key: str) -> str:
-        return next((ln.split(":", 1)[1].strip() for ln in info.splitlines() if ln.startswith(key)), "?")
+    def field(key: str) -> str:  # the first processor's line named exactly `key` ("model", not "model name")
+        pairs = (ln.split(":", 1) for ln in info.splitlines() if ":" in ln)
+        return next((value.strip() for name, value in pairs if name.strip() == key), "?")
 
     flags = set(field("flags").split())
     vector = " ".join(

@@ -243,7 +243,7 @@ def main() -> None:
             print("streamed fps:", {k: round(v["streamed_fps"], 1) for k, v in result["fps"].items()})
         if args.only_fps:  # speed alone on the CPU, into the results of an earlier accuracy run
             earlier = json.loads((args.out / f"{name}.json").read_text())
-            here = machine()  # the speed's own machine: the accuracy run's may have been another
+            here = result["machine"]  # the speed's own machine: the accuracy run's may have been another
             earlier["fps"] = result["fps"] | {"measured": here["date"] + ", alone, --only-fps", "machine": here}
             earlier["config"]["fps_frames"] = args.fps_frames
             write_json(args.out / f"{name}.json", _clean(earlier))

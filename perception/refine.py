@@ -62,7 +62,16 @@ LENGTH_MARGIN_PX = 0.2
 # run 0.3-3.6 px, the truncation is 6): its length is not read from them (two near AR images of one
 # background renamed a detection 0.3 m off the table, fitting 5.1 px, and so hid the board it named)
 BOARD_SEEN_PX = 4.0
-BOARD_RETRY_PX = 2.0  # px: a board's fit this poor is searched again half a slot pitch along (`board`)
+# px: a board's fit this poor is searched again from further starts (`_board_restarts`). Boards in view
+# fit at 0.3-1.1 px; of those missed on fresh near data (seed 23), some were left at 1.5-1.8 px where
+# the true pose fitted 0.96-0.98, which 2.0 (the threshold until session 40) never searched again
+BOARD_RETRY_PX = 1.2
+# m: a restart's fit is taken only this near the network's centre. Slid a whole pitch and searched, a
+# start can wander 65 mm, and on a board in full view it found a pose 59 mm off that fitted the edges
+# better than the poor first fit (0.83 against 1.52 px; the truth 0.59): fresh near seed 24, where the
+# unbounded restarts lost more boards than they found (31 missed against 26 in the 51 images they changed;
+# bounded, 14)
+BOARD_RESTART_REACH_M = 0.035
 OCCLUSION_DEPTH_M = 0.001  # a point this far behind an occluder's surface is hidden by it
 PART_RADIUS_M = 0.04  # every button's model points lie within this of its frame's origin (the occlusion's bound)
 # px: a board is an occluder only where its edges hold it this well (95-97 % of the near AR splits'
@@ -364,6 +373,21 @@ def _may_hide(camera: np.ndarray, centre: np.ndarray, radius: float, pose: np.nd
     return math.acos(max(-1.0, min(1.0, cos))) <= reach
 
 
+def _board_restarts(fit: np.ndarray, pitch: float) -> list[np.ndarray]:
+    """Where a poor board fit is searched again from (table frame): slid along its length half a slot
+    pitch and a whole one either way, and turned a quarter about its centre, there and slid the same.
+    A search settles where most of the holes meet: a whole pitch along with one hole off the board, or
+    turned across it with two holes on its width. On fresh near AR data (seed 23, 400 images) half a
+    pitch either way mended none of 16 boards missed; these starts (unbounded), 4, and lost 1."""
+    starts = []
+    for turn in (0.0, np.pi / 2):
+        turned = fit @ P.make(rotation=P.rot_z(turn))
+        for s in (0.0, pitch / 2, -pitch / 2, pitch, -pitch):
+            if turn or s:
+                starts.append(turned @ P.make((s, 0.0, 0.0)))
+    return starts
+
+
 def _body(label: str) -> str:
     """The catalogue body a label is drawn with: an unknown look-alike has the body they share."""
     return LOOK_ALIKES[0] if label == UNKNOWN_BUTTON else label
@@ -393,18 +417,17 @@ class EdgeAligner:
 
     def board(self, label: str, pose: np.ndarray) -> np.ndarray:
         """A board lying flat, turned and slid onto its edges. A fit still worse than BOARD_RETRY_PX
-        is searched again from half a slot pitch along its length either way, and the best kept: the
-        network's centre of a board can be 25-30 mm off, beyond the first stage's reach, and the search
-        then settles half a pitch along, the outline's ends between the true ones."""
+        is searched again from `_board_restarts`, and the best fit within BOARD_RESTART_REACH_M of the
+        network's centre kept: that centre can be 25-30 mm off and its heading 30-80 degrees, beyond
+        the first stage's reach, and the search then settles where most holes meet, half or a whole
+        pitch along, or turned across."""
         if label not in BOARDS or not P.stands(pose):
             return pose
         moved, before, after = self._search(_board_points(label, pose, self.camera), pose, BOARD_STAGES)
         if after > BOARD_RETRY_PX:
-            half_pitch = BOARDS[label].pitch / 2
-            for s in (half_pitch, -half_pitch):
-                start = moved @ P.make((s, 0.0, 0.0))
+            for start in _board_restarts(moved, BOARDS[label].pitch):
                 found, _, cost = self._search(_board_points(label, start, self.camera), start, BOARD_STAGES)
-                if cost < after:
+                if cost < after and np.linalg.norm(found[:2, 3] - pose[:2, 3]) <= BOARD_RESTART_REACH_M:
                     moved, after = found, cost
         return self._note(label, pose, moved, before, after)
 

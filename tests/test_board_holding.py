@@ -47,8 +47,11 @@ def _columns(image, K, T_cam_table, board, lo: float, hi: float):
         ((-0.06, 0.06), -0.018),
     ],
 )
-def test_a_cut_board_is_moved_onto_the_buttons_standing_in_its_slots(scene, span, along):
+def test_a_cut_board_is_moved_onto_the_buttons_standing_in_its_slots(scene, monkeypatch, span, along):
     image, K, T_cam_table, truth = scene
+    # since session 40 a poor fit is searched again from a pitch along and turned across
+    # (`_board_restarts`), which finds this board alone too: held off, the buttons' pull is what is tested
+    monkeypatch.setattr(refine, "BOARD_RETRY_PX", np.inf)
     T_table_cam = np.linalg.inv(T_cam_table)
     cut, cut_K = _columns(image, K, T_cam_table, truth["board3"], *span)
     guess = truth["board3"] @ P.make((along, 0.0, 0.0), P.rot_z(np.radians(2)))

@@ -1,7 +1,8 @@
 """Which board is which, from the image: the two boards are one grey block in two lengths, and a
 network that reads one as the other is corrected by the edges, or, where the image's edge hides what
-tells them apart, by the inventory's one board of each length; and a look-alike whose face lies
-beyond the image's edge is not named from its body."""
+tells them apart, by the inventory's one board of each length, and a pair the network named the
+other way round is read back; and a look-alike whose face lies beyond the image's edge is not named
+from its body."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pytest
 from app.scene import Placement
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS
+from perception.posenet import resting
 from perception.posenet.resting import prior_poses, read_faces
 from perception.refine import EdgeAligner
 from perception.visibility import face_px_in_frame
@@ -119,6 +121,61 @@ def test_a_weak_detection_of_the_other_board_does_not_hide_it(scene):
     )
     assert labels[:2] == ["board2", "board3"]
     assert error_mm(poses[1], truth["board3"], "board3") < 2.0
+
+
+# board2 beside board3's end, both in one band of columns: cut at CUT_COLUMN the image holds board3's
+# last two holes and its end (a board2 fits it as well as a board3), and all of board2
+PAIR_SPOTS = (
+    Placement("board3", (0.46, -0.12), -np.pi / 2 + 0.1, "flat"),
+    Placement("board2", (0.36, -0.02), 0.1, "flat"),
+)
+CUT_COLUMN = 470
+INVENTORY = ("board2", "board3")
+
+
+@pytest.fixture(scope="module")
+def pair_scene():
+    return table_view(PAIR_SPOTS)
+
+
+def _read_pair(scene, labels):
+    image, K, T_cam_table, truth = scene
+    cut = np.ascontiguousarray(image[:, CUT_COLUMN:])
+    cut_K = K.copy()
+    cut_K[0, 2] -= CUT_COLUMN
+    guesses = [truth["board3"] @ P.make((0.004, 0.002, 0.0)), truth["board2"] @ P.make((0.003, -0.002, 0.0))]
+    aligner = EdgeAligner(cut, cut_K, T_cam_table)
+    read, out = prior_poses(
+        labels, [0.9, 0.8], guesses, np.linalg.inv(T_cam_table), aligner=aligner, inventory=INVENTORY
+    )
+    errors = [error_mm(pose, truth[name], name) for pose, name in zip(out, ("board3", "board2"), strict=True)]
+    return read, errors, aligner.log
+
+
+@pytest.mark.parametrize("rule", ["named", "pair"])
+def test_a_pair_named_the_other_way_round_is_read_back(pair_scene, monkeypatch, rule):
+    """The full board2 named board3 reads as a board2 by its own edges, and then both carry one name:
+    the cut board3, which fits either length, is the one renamed (`_one_of_each` with
+    NAMED_MARGIN_PX); or, the names left crossed, the two fit better the other way round together
+    (`_swapped_pair`). Either rule alone reads the pair back; without both it stays crossed."""
+    if rule == "pair":
+        monkeypatch.setattr(resting, "NAMED_MARGIN_PX", np.inf)
+    else:
+        monkeypatch.setattr(resting, "_swapped_pair", lambda *args: None)
+    labels, errors, log = _read_pair(pair_scene, ["board2", "board3"])
+    assert labels == ["board3", "board2"] and max(errors) < 1.5, (labels, errors, log)
+
+
+def test_without_them_the_pair_stays_crossed(pair_scene, monkeypatch):
+    monkeypatch.setattr(resting, "NAMED_MARGIN_PX", np.inf)
+    monkeypatch.setattr(resting, "_swapped_pair", lambda *args: None)
+    labels, errors, log = _read_pair(pair_scene, ["board2", "board3"])
+    assert labels == ["board2", "board3"] and min(errors) > 15.0, (labels, errors, log)
+
+
+def test_a_pair_read_right_stays(pair_scene):
+    labels, errors, log = _read_pair(pair_scene, ["board3", "board2"])
+    assert labels == ["board3", "board2"] and max(errors) < 1.5, (labels, errors, log)
 
 
 def test_a_look_alike_whose_face_is_beyond_the_image_edge_is_unknown():

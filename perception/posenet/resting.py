@@ -54,6 +54,10 @@ CUT_SIZE_MARGIN_PX = 2.0  # the same for a part the image's edge cuts: its outli
 SIZE_TRY_PX = 1.0  # the other size is placed in full only where, unsearched, it comes this close
 # px by which a lower-scored board of one name must fit its edges better to stand for it (`_best_fitting`)
 BOARD_PICK_MARGIN_PX = 1.0
+# px: of two boards read as one name, the one the network named the other way is renamed only where
+# its edges tell the lengths apart no more than this beyond the other's (`_one_of_each`)
+NAMED_MARGIN_PX = 0.5
+PAIR_MARGIN_PX = 0.3  # px by which two boards read the other way round must fit better together (`_swapped_pair`)
 SAME_HEAD_MARGIN_PX = 1.0  # px by which another reading of the one safety head must fit better (`_one_large_button`)
 ONE_LARGE_MARGIN_PX = 0.3  # px by which an apart safety reading must fit better to be the button (`_the_large_button`)
 HEAD_FITS_PX = 0.75  # a standing safety reading's head outline fits within this where a real head is there
@@ -202,7 +206,8 @@ def prior_poses(
     edge-aligned too, past the boards that hide part of it (`EdgeAligner.occlude`); with the
     network's `boxes`, a button whose other size class fits the image
     better takes that name (`_by_size`). With the `inventory` (the objects the cell holds, one of each) two
-    boards read as one while the other is not seen are told apart (`_one_of_each`), a second
+    boards read as one while the other is not seen are told apart (`_one_of_each`), two read
+    crossed are read back (`_swapped_pair`), a second
     strong safety reading apart from the first is a look-alike, and of readings of the one safety
     head the strongest takes the pose that fits best (`_one_large_button`). Returns (labels, poses):
     the labels with each board's as its edges read it."""
@@ -333,6 +338,7 @@ def _place_boards(labels, scores, poses, out, T_table_cam, calibration, skip, al
                 labels[i], out[i], fitted[i] = aligner.board_length(labels[i], out[i])
     if inventory is not None:
         _one_of_each(labels, network, scores, out, fitted, inventory, aligner)
+        _swapped_pair(labels, scores, out, fitted, inventory, aligner)
     if aligner is not None:
         _best_fitting(labels, scores, out, fitted, aligner)
     first: dict[str, int] = {}  # board name -> its best-scoring detection at the recall floor or more
@@ -542,9 +548,13 @@ def _holding(aligner, name: str, board: np.ndarray, labels, scores, poses, T_tab
 def _one_of_each(labels: list, network: list, scores: list, poses: list, fitted: dict, inventory, aligner) -> None:
     """Where two boards apart carry one name and the inventory's other board is not seen, one of them
     is that board: the one the network gave that name, where exactly one was (its edges overruled
-    it, as a cut board's do: on its first two holes a board3 fits as a board2), else the one whose
-    edges tell the two lengths apart least (a board the image's edge cuts beyond its last hole shows
-    either length equally); refitted with the other outline. Only the detections at ACTING_SCORE
+    it, as a cut board's do: on its first two holes a board3 fits as a board2) and its edges tell the
+    lengths apart within NAMED_MARGIN_PX of the other's, else the one whose edges tell the two lengths
+    apart least (a board the image's edge cuts beyond its last hole shows either length equally);
+    refitted with the other outline. The margin is for a pair the network named crossed: the board in
+    full view, named board3, reads as a board2 by its own edges, the cut board3 fits either length,
+    and renaming the one the network named put both back crossed, each 25 mm off (fresh near AR data,
+    seed 23: 2 of the 64 training images with a board missed). Only the detections at ACTING_SCORE
     or more take part, as boards or as names seen: the evaluation keeps every detection down to 0.05
     for its ranking, the plugin only those it recalls for an object it misses (with weak ones too,
     near AR ADD-S test / val 98.41 / 98.09 % against 98.46 / 98.20). In place."""
@@ -559,13 +569,42 @@ def _one_of_each(labels: list, network: list, scores: list, poses: list, fitted:
                 fitted[i] = aligner.other_length(labels[i], poses[i])
         same = [i for i in strong if fitted[i] is not None]
         named = [i for i in same if network[i] == fitted[i][0]]
-        if len(named) == 1:
+        if len(named) == 1 and fitted[named[0]][2] <= min(fitted[i][2] for i in same) + NAMED_MARGIN_PX:
             same = named
         if not same:
             continue
         i = min(same, key=lambda i: fitted[i][2])
-        other, pose, _ = fitted[i]
+        other, pose, diff = fitted[i]
         if other in missing:
+            fitted[i] = (labels[i], poses[i], -diff)  # the length it was read as is now the other one
+            labels[i], poses[i] = other, pose
+
+
+def _swapped_pair(labels: list, scores: list, poses: list, fitted: dict, inventory, aligner) -> None:
+    """Two boards apart, read one of each: the pair is read the other way round where both lengths,
+    each fitted on the other's holes, fit better together by PAIR_MARGIN_PX. Each board's own length
+    reading (`EdgeAligner.board_length`) asks only whether the other length fits it better, and a cut
+    board fits both about alike; so a pair the network named crossed, the cut one of it unsure, stayed
+    crossed where the pair's fits, summed, tell them apart (fresh near AR data, seed 23, the training
+    images with a board missed: with the restarts of `_board_restarts`, this and NAMED_MARGIN_PX read
+    back 7 more of their 99 boards, and lost 1). In place."""
+    strong = [i for i in fitted if labels[i] in BOARDS and scores[i] >= ACTING_SCORE]
+    if len(strong) != 2:
+        return
+    a, b = strong
+    if labels[a] == labels[b] or not _apart(poses[a], poses[b]) or any(n not in inventory for n in BOARDS):
+        return
+    for i in (a, b):
+        if fitted[i] is None:
+            fitted[i] = aligner.other_length(labels[i], poses[i])
+    if fitted[a] is None or fitted[b] is None or fitted[a][0] != labels[b] or fitted[b][0] != labels[a]:
+        return
+    gain = fitted[a][2] + fitted[b][2]
+    if gain < -PAIR_MARGIN_PX:
+        aligner.log.append({"label": labels[a], "swapped_pair_px": round(gain, 3)})
+        for i in (a, b):
+            other, pose, diff = fitted[i]
+            fitted[i] = (labels[i], poses[i], -diff)
             labels[i], poses[i] = other, pose
 
 

@@ -1,0 +1,48 @@
+"""A board the network places 25-30 mm along and turned 30-60 degrees: the first search stops where
+most holes meet, across the board, 16 mm off; searched again from `refine._board_restarts` (half and a
+whole slot pitch along, a quarter turn), it is found."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.scene import Placement
+from domains import pose as P
+from perception import refine
+from perception.posenet.resting import prior_poses
+from perception.refine import EdgeAligner
+from tests.views import error_mm, table_view
+
+PLACED = (
+    Placement("board3", (0.46, -0.12), -np.pi / 2 + 0.1, "flat"),
+    Placement("board2", (0.36, -0.02), 0.1, "flat"),
+)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return table_view(PLACED)
+
+
+def _half_pitch_only(fit: np.ndarray, pitch: float) -> list[np.ndarray]:
+    """The restarts before session 40 (beyond 2 px): half a slot pitch either way along the fit."""
+    return [fit @ P.make((s, 0.0, 0.0)) for s in (pitch / 2, -pitch / 2)]
+
+
+@pytest.mark.parametrize("along, turn_deg", [(0.025, 30.0), (0.03, 60.0)])
+def test_a_board_guessed_half_a_pitch_along_and_turned_is_found(scene, monkeypatch, along, turn_deg):
+    image, K, T_cam_table, truth = scene
+    guess = truth["board2"] @ P.make((along, 0.0, 0.0), P.rot_z(np.radians(turn_deg)))
+
+    def read():
+        aligner = EdgeAligner(image, K, T_cam_table)
+        labels, out = prior_poses(["board2"], [0.9], [guess], np.linalg.inv(T_cam_table), aligner=aligner)
+        return labels[0], error_mm(out[0], truth["board2"], "board2"), aligner.log
+
+    label, error, log = read()
+    assert label == "board2" and error < 1.5, log
+    monkeypatch.setattr(refine, "_board_restarts", _half_pitch_only)
+    monkeypatch.setattr(refine, "BOARD_RETRY_PX", 2.0)
+    label, error, log = read()
+    assert error > 10.0, log  # the fault it mends: left 16 mm off

@@ -586,8 +586,8 @@ def _swapped_pair(labels: list, scores: list, poses: list, fitted: dict, invento
     reading (`EdgeAligner.board_length`) asks only whether the other length fits it better, and a cut
     board fits both about alike; so a pair the network named crossed, the cut one of it unsure, stayed
     crossed where the pair's fits, summed, tell them apart (fresh near AR data, seed 23, the training
-    images with a board missed: with the restarts of `_board_restarts`, this and NAMED_MARGIN_PX read
-    back 7 more of their 99 boards, and lost 1). In place."""
+    images with a board missed: beside the restarts of `_board_restarts`, then unbounded, this and
+    NAMED_MARGIN_PX read back 7 more of their 99 boards, and lost 1). In place."""
     strong = [i for i in fitted if labels[i] in BOARDS and scores[i] >= ACTING_SCORE]
     if len(strong) != 2:
         return

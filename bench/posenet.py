@@ -215,7 +215,7 @@ def main() -> None:
     p.add_argument("--fps-frames", type=int, default=30, help="0: no speed measurement")
     p.add_argument("--ideal-camera", action="store_true", help="cell scenes without noise, blur and lens")
     p.add_argument("--tag", default="", help="results as posenet_TAG.json (to compare checkpoints)")
-    p.add_argument("--only-fps", action="store_true", help="measure speed only, into the existing results file")
+    p.add_argument("--only-fps", action="store_true", help="speed only, into the results file (made if missing)")
     p.add_argument("--loaded", type=int, default=20, help="cell scenes with every button seated (default 20)")
     args = p.parse_args()
     name = f"posenet_{args.tag}" if args.tag else "posenet"
@@ -242,7 +242,9 @@ def main() -> None:
             print("fps:", {k: round(v["fps"], 1) for k, v in result["fps"].items()})
             print("streamed fps:", {k: round(v["streamed_fps"], 1) for k, v in result["fps"].items()})
         if args.only_fps:  # speed alone on the CPU, into the results of an earlier accuracy run
-            earlier = json.loads((args.out / f"{name}.json").read_text())
+            # or, where there is none yet, a record of its own: the minutes measured are not lost
+            path = args.out / f"{name}.json"
+            earlier = json.loads(path.read_text()) if path.exists() else {**result, "config": {}}
             here = result["machine"]  # the speed's own machine: the accuracy run's may have been another
             earlier["fps"] = result["fps"] | {"measured": here["date"] + ", alone, --only-fps", "machine": here}
             earlier["config"]["fps_frames"] = args.fps_frames

@@ -248,7 +248,7 @@ def main() -> None:
             here = result["machine"]  # the speed's own machine: the accuracy run's may have been another
             earlier["fps"] = result["fps"] | {"measured": here["date"] + ", alone, --only-fps", "machine": here}
             earlier["config"]["fps_frames"] = args.fps_frames
-            write_json(args.out / f"{name}.json", _clean(earlier))
+            write_json(path, _clean(earlier))
             return
         work = Work(checkpoint, not args.ideal_camera, args.workers)
         recs = run_scenes(name, work, range(args.scenes), args.workers, args.resume, args.out)

@@ -564,9 +564,7 @@ def _one_of_each(labels: list, network: list, scores: list, poses: list, fitted:
         missing = [b for b in BOARDS if b != name and b in inventory and b not in seen]
         if len(strong) < 2 or not missing:
             continue
-        for i in strong:
-            if fitted[i] is None:  # its other length was not fitted: the slide alone was far worse
-                fitted[i] = aligner.other_length(labels[i], poses[i])
+        _fit_other_lengths(strong, labels, poses, fitted, aligner)
         same = [i for i in strong if fitted[i] is not None]
         named = [i for i in same if network[i] == fitted[i][0]]
         if len(named) == 1 and fitted[named[0]][2] <= min(fitted[i][2] for i in same) + NAMED_MARGIN_PX:
@@ -574,10 +572,8 @@ def _one_of_each(labels: list, network: list, scores: list, poses: list, fitted:
         if not same:
             continue
         i = min(same, key=lambda i: fitted[i][2])
-        other, pose, diff = fitted[i]
-        if other in missing:
-            fitted[i] = (labels[i], poses[i], -diff)  # the length it was read as is now the other one
-            labels[i], poses[i] = other, pose
+        if fitted[i][0] in missing:
+            _read_as_other(i, labels, poses, fitted)
 
 
 def _swapped_pair(labels: list, scores: list, poses: list, fitted: dict, inventory, aligner) -> None:
@@ -594,18 +590,30 @@ def _swapped_pair(labels: list, scores: list, poses: list, fitted: dict, invento
     a, b = strong
     if labels[a] == labels[b] or not _apart(poses[a], poses[b]) or any(n not in inventory for n in BOARDS):
         return
-    for i in (a, b):
-        if fitted[i] is None:
-            fitted[i] = aligner.other_length(labels[i], poses[i])
+    _fit_other_lengths((a, b), labels, poses, fitted, aligner)
     if fitted[a] is None or fitted[b] is None or fitted[a][0] != labels[b] or fitted[b][0] != labels[a]:
         return
     gain = fitted[a][2] + fitted[b][2]
     if gain < -PAIR_MARGIN_PX:
         aligner.log.append({"label": labels[a], "swapped_pair_px": round(gain, 3)})
         for i in (a, b):
-            other, pose, diff = fitted[i]
-            fitted[i] = (labels[i], poses[i], -diff)
-            labels[i], poses[i] = other, pose
+            _read_as_other(i, labels, poses, fitted)
+
+
+def _fit_other_lengths(indices, labels: list, poses: list, fitted: dict, aligner) -> None:
+    """Each aligned board's other-length fit, where `board_length` did not make it (the slide alone was
+    far worse): what the pair rules weigh. In place on `fitted`."""
+    for i in indices:
+        if fitted[i] is None:
+            fitted[i] = aligner.other_length(labels[i], poses[i])
+
+
+def _read_as_other(i: int, labels: list, poses: list, fitted: dict) -> None:
+    """Board `i` takes its other length's name and fit, and `fitted` keeps the length it was read as
+    as the other one now, so that a later rule weighs it the right way round. In place."""
+    other, pose, diff = fitted[i]
+    fitted[i] = (labels[i], poses[i], -diff)
+    labels[i], poses[i] = other, pose
 
 
 def _strong(name: str, labels: list, scores: list, fitted: dict) -> list[int]:

@@ -33,9 +33,6 @@ BOARD_STAGES = (
     (0.003, 0.0006, np.radians(5), np.radians(1)),
     (0.0008, 0.0002, np.radians(1), np.radians(0.25)),
 )
-# m: the farthest a board search moves its start's centre (each stage's grid reaches its half-range along
-# both table axes; the turns are about the centre)
-BOARD_SEARCH_MOVE_M = float(sum(reach for reach, *_ in BOARD_STAGES)) * math.sqrt(2.0)
 BUTTON_STAGES = ((0.01, 0.002, 0.0, 0.0), (0.002, 0.0004, 0.0, 0.0), (0.0005, 0.0001, 0.0, 0.0))
 # a button lying on its side: the network's yaw for it says little, so the whole turn is searched
 LYING_STAGES = (  # the first from each of twelve starting turns 30 degrees apart, the rest from the best
@@ -429,8 +426,6 @@ class EdgeAligner:
         moved, before, after = self._search(_board_points(label, pose, self.camera), pose, BOARD_STAGES)
         if after > BOARD_RETRY_PX:
             for start in _board_restarts(moved, BOARDS[label].pitch):
-                if np.linalg.norm(start[:2, 3] - pose[:2, 3]) > BOARD_RESTART_REACH_M + BOARD_SEARCH_MOVE_M:
-                    continue  # its fit could not end within the reach: not searched only to be refused
                 found, _, cost = self._search(_board_points(label, start, self.camera), start, BOARD_STAGES)
                 if cost < after and np.linalg.norm(found[:2, 3] - pose[:2, 3]) <= BOARD_RESTART_REACH_M:
                     moved, after = found, cost

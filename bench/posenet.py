@@ -75,7 +75,7 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True, loaded: bool = F
     from app.executor import observe
     from app.judge import truth_state
     from perception.posenet.data import region_box
-    from perception.posenet.evaluate import POINTS, Scored, score_image
+    from perception.posenet.evaluate import POINTS, Scored, class_symmetries, score_image
     from perception.scene import SceneManager
 
     plugin = _plugin(checkpoint)
@@ -97,7 +97,9 @@ def cell_scene(seed: int, checkpoint: str, sensor: bool = True, loaded: bool = F
             0,
             region_box(*obs.workspace),  # the cell's workspace, whatever region the network learned
         )
-        scored = score_image(plugin.predictor, f, classes.points(POINTS, seed=1).astype(float))
+        scored = score_image(
+            plugin.predictor, f, classes.points(POINTS, seed=1).astype(float), class_symmetries(classes)
+        )
         marker_truth = T_cam_world @ cell.marker_pose()
         marker_err_mm = float(np.linalg.norm(marker_truth[:3, 3] - plugin.last["marker_camera"][:3, 3]) * 1000)
     slot_atoms = lambda s: {str(a) for a in s if a.predicate in ("is_button_in_slot", "is_slot_empty")}  # noqa: E731

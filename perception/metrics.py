@@ -4,6 +4,12 @@ ADD is the mean distance between corresponding model points under the two poses;
 pairs each point under the true pose with the nearest point under the estimate, so an object turned
 by one of its symmetries scores zero. A pose is correct below 10 % of the model's diameter. AP is
 the area under the all-points interpolated precision-recall curve of 2D boxes at IoU >= 0.5.
+
+Model points drawn at random on a surface do not map onto each other under the part's symmetry, so
+ADD-S among them alone read a perfect estimate turned by it as 2.3 mm off (board2), 2.9 mm (board3)
+and 0.9-1.2 mm (a button turned about its axis; 1000 points each). `adi` takes the part's symmetries
+and scores the estimate turned by each of them too, the least counting: every figure in mm before
+session 41 carries that floor wherever a symmetric part's estimate was turned.
 """
 
 from __future__ import annotations
@@ -24,10 +30,43 @@ def add(points: np.ndarray, R_est, t_est, R_gt, t_gt) -> float:
     return float(np.linalg.norm(_posed(points, R_est, t_est) - _posed(points, R_gt, t_gt), axis=1).mean())
 
 
-def adi(points: np.ndarray, R_est, t_est, R_gt, t_gt) -> float:
-    """ADD-S: for each truly posed point, the distance to the nearest estimated one, averaged (KD-tree)."""
-    d, _ = cKDTree(_posed(points, R_est, t_est)).query(_posed(points, R_gt, t_gt), k=1)
-    return float(d.mean())
+def adi(points: np.ndarray, R_est, t_est, R_gt, t_gt, symmetries: dict | None = None) -> float:
+    """ADD-S: for each truly posed point, the distance to the nearest estimated one, averaged (KD-tree).
+    `symmetries`: the part's BOP symmetry entries (`perception.bop.symmetries`, translations in mm).
+    The estimate is then also scored turned by each discrete one, and by the turn about a continuous
+    one's axis that lays its points best onto the truth's: all describe the same estimated surface,
+    and the least is what the sampled points would read if they were the whole surface."""
+    truth = _posed(points, R_gt, t_gt)
+    R_est, t_est = np.asarray(R_est, float), np.asarray(t_est, float).reshape(3)
+    candidates = [(R_est, t_est)]
+    for flat in (symmetries or {}).get("symmetries_discrete", []):
+        S = np.asarray(flat, float).reshape(4, 4)
+        candidates.append((R_est @ S[:3, :3], R_est @ (S[:3, 3] / 1000.0) + t_est))
+    for axis in (symmetries or {}).get("symmetries_continuous", []):
+        candidates += [_best_turn(points, R, t, truth, axis) for R, t in list(candidates)]
+    best = np.inf
+    for R, t in candidates:
+        d, _ = cKDTree(_posed(points, R, t)).query(truth, k=1)
+        best = min(best, float(d.mean()))
+    return best
+
+
+def _best_turn(points: np.ndarray, R: np.ndarray, t: np.ndarray, truth: np.ndarray, axis: dict):
+    """The estimate (R, t) turned about a continuous symmetry's axis (model frame; offset in mm) by the
+    angle that brings its points nearest, in the least-squares sense, to `truth` (the same points truly
+    posed): the angle is closed-form, from the points' parts across and around the axis."""
+    a = np.asarray(axis["axis"], float)
+    a /= np.linalg.norm(a)
+    o = np.asarray(axis["offset"], float) / 1000.0
+    p = points - o
+    y = (truth - t) @ R - o  # where each point should lie, in the estimate's frame about the offset
+    across = p - np.outer(p @ a, a)
+    around = np.cross(a, p)
+    theta = np.arctan2(float((y * around).sum()), float((y * across).sum()))
+    c, s = np.cos(theta), np.sin(theta)
+    K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    turn = np.eye(3) + s * K + (1.0 - c) * K @ K
+    return R @ turn, R @ (o - turn @ o) + t
 
 
 def iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ from perception.posenet.data import (  # noqa: E402
     MEAN,
     SCALE_RANGE,
     STD,
+    ClassInfo,
     PoseDataset,
     class_info,
     collate,
@@ -72,6 +73,25 @@ def test_symmetric_object_turned_by_its_symmetry_scores_zero_and_a_shift_scores_
     shift = np.array([0.001, 0.0, 0.0])
     assert adi(corners, np.eye(3), shift, np.eye(3), np.zeros(3)) == pytest.approx(0.001)
     assert add(corners, np.eye(3), shift, np.eye(3), np.zeros(3)) == pytest.approx(0.001)
+
+
+def test_adds_turns_the_estimate_by_the_parts_symmetries_and_keeps_its_error():
+    """1000 points drawn at random on a part do not map onto each other under its symmetry, so ADD-S
+    among them alone reads a perfect estimate turned by it as 1-3 mm off. Turned back by the part's
+    own symmetry it reads zero, and an estimate that is off reads its error as before."""
+    classes = ClassInfo(("board3", "red_button", "arrow_button"), (1, 2, 3), (0.17, 0.04, 0.04), (True, True, False))
+    points = classes.points(1000, seed=1).astype(float)
+    symmetries = [bop.symmetries(name) for name in classes.names]
+    eye, zero, shift = np.eye(3), np.zeros(3), np.array([0.001, 0.0005, 0.0])
+    for c, turn in ((0, np.pi), (1, 0.6)):  # the board's half turn; the button about its axis
+        R = P.rot_z(turn)
+        assert adi(points[c], R, zero, eye, zero) > 0.0008  # the sampled points' floor
+        assert adi(points[c], R, zero, eye, zero, symmetries[c]) < 1e-6
+        off = adi(points[c], eye, shift, eye, zero)  # the error itself, unturned
+        assert off > 0.0003
+        assert adi(points[c], R, shift, eye, zero, symmetries[c]) == pytest.approx(off, abs=2e-5)
+    # the arrow's design breaks its body's symmetry: its turn stays an error
+    assert adi(points[2], P.rot_z(0.6), zero, eye, zero, symmetries[2]) > 0.0008
 
 
 def test_average_precision_and_greedy_matching_on_hand_made_boxes():
@@ -392,7 +412,6 @@ def test_eval_writes_metrics_csv_and_overlays(run, data, tmp_path, capsys):
 
 
 def test_acting_misses_sort_each_instance_by_where_it_lies_and_how_it_failed():
-    from perception.posenet.data import ClassInfo
     from perception.posenet.evaluate import acting_misses
 
     classes = ClassInfo(("part",), (1,), (0.1,), (False,))  # diameter 100 mm: correct below 10 mm

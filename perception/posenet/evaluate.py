@@ -165,6 +165,7 @@ def evaluate_images(
     classes = predictor.classes
     names = list(classes.names)
     points = classes.points(POINTS, seed=1).astype(float)
+    symmetries = class_symmetries(classes)
     sizes = model_sizes(names)
     out = Path(out)
     (out / "overlays").mkdir(parents=True, exist_ok=True)
@@ -172,7 +173,7 @@ def evaluate_images(
     n_images = 0
     for n_img, f in enumerate(tqdm(images, desc=f"eval {tag}", total=total, mininterval=2.0)):
         n_images += 1
-        scored = score_image(predictor, f, points)
+        scored = score_image(predictor, f, points, symmetries)
         rows.extend(scored["rows"])
         rows_edges.extend(scored["rows_edges"])
         csv.extend(scored["csv"])
@@ -222,12 +223,17 @@ EVAL_SCORE_THRESHOLD = 0.05
 
 
 def score_image(
-    predictor: Predictor, f: Scored, points: np.ndarray, score_threshold: float = EVAL_SCORE_THRESHOLD
+    predictor: Predictor,
+    f: Scored,
+    points: np.ndarray,
+    symmetries: tuple,
+    score_threshold: float = EVAL_SCORE_THRESHOLD,
 ) -> dict:
     """One image: predictions (raw, with the support prior, with prior and edges) matched to its truth
-    -> metric rows. `rows` carry the network's labels (raw and prior poses); `rows_edges` the labels the
-    plugin acts on (a board's length as its edges read it; `read_faces`: a look-alike whose aligned pose
-    hides its face is unknown_button)."""
+    -> metric rows. `points` and `symmetries`: each class's model points and its BOP symmetry
+    entries (`class_symmetries`), which ADD-S turns the estimate by. `rows` carry the network's labels (raw and prior
+    poses); `rows_edges` the labels the plugin acts on (a board's length as its edges read it;
+    `read_faces`: a look-alike whose aligned pose hides its face is unknown_button)."""
     classes = predictor.classes
     csv = []
     t0 = time.perf_counter()
@@ -245,14 +251,16 @@ def score_image(
         prior = edges = [d.T for d in dets]
     elapsed = time.perf_counter() - t0
     gt_boxes = _true_boxes(predictor, f)
-    rows = _match(predictor, f, gt_boxes, dets, labels, {"raw": [d.T for d in dets], "prior": prior}, points)
+    rows = _match(
+        predictor, f, gt_boxes, dets, labels, {"raw": [d.T for d in dets], "prior": prior}, points, symmetries
+    )
     # the acting column's boxes are its poses' (projected hulls): what the plugin believes, where the
     # network's box of two buttons side by side can straddle both
     acting_boxes = [
         hull_box(lb, T, f.K) if T is not None and lb is not None else d.box
         for d, lb, T in zip(dets, acted, edges, strict=True)
     ]
-    rows_edges = _match(predictor, f, gt_boxes, dets, acted, {"edges": edges}, points, acting_boxes)
+    rows_edges = _match(predictor, f, gt_boxes, dets, acted, {"edges": edges}, points, symmetries, acting_boxes)
     for d, T in zip(dets, prior, strict=True):
         csv.append(
             f"{f.scene},{f.im},{classes.obj_ids[classes.names.index(d.label)]},{d.score:.4f},"
@@ -271,6 +279,11 @@ def score_image(
     }
 
 
+def class_symmetries(classes) -> tuple[dict, ...]:
+    """Each class's BOP symmetry entries, as its model was written to the dataset's models_info.json."""
+    return tuple(bop.symmetries(name) for name in classes.names)
+
+
 def _true_boxes(predictor: Predictor, f: Scored) -> np.ndarray:
     """The full box of each true pose, (instances, 4): as the network was trained."""
     names = list(predictor.classes.names)
@@ -285,6 +298,7 @@ def _match(
     labels: list[str],
     poses: dict,
     points,
+    symmetries: tuple,
     boxes: list | None = None,
 ) -> list:
     """Greedy matching by score (IoU >= 0.5 with the true full box, same class) -> one row per true
@@ -319,7 +333,7 @@ def _match(
             r.update(pred_cls=c, score=d.score)
             for key, Ts in poses.items():
                 T = Ts[i]
-                r[f"adi_{key}"] = adi(points[c], T[:3, :3], T[:3, 3], g.R, g.t)
+                r[f"adi_{key}"] = adi(points[c], T[:3, :3], T[:3, 3], g.R, g.t, symmetries[c])
                 r[f"add_{key}"] = add(points[c], T[:3, :3], T[:3, 3], g.R, g.t)
         else:
             rows.append({"gt_cls": -1, "pred_cls": c, "score": d.score, "ignored": False})

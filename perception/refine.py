@@ -423,13 +423,25 @@ class EdgeAligner:
         pitch along, or turned across."""
         if label not in BOARDS or not P.stands(pose):
             return pose
-        moved, before, after = self._search(_board_points(label, pose, self.camera), pose, BOARD_STAGES)
+        moved, before, after = self._board_search(label, pose)
         if after > BOARD_RETRY_PX:
             for start in _board_restarts(moved, BOARDS[label].pitch):
-                found, _, cost = self._search(_board_points(label, start, self.camera), start, BOARD_STAGES)
+                found, _, cost = self._board_search(label, start)
                 if cost < after and np.linalg.norm(found[:2, 3] - pose[:2, 3]) <= BOARD_RESTART_REACH_M:
                     moved, after = found, cost
         return self._note(label, pose, moved, before, after)
+
+    def _board_search(self, label: str, start: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """A board searched from `start`, and its fine stages searched again with the sides that face
+        the camera where it settled: (pose, cost at the start, cost there). A board's side edges count
+        only where the side faces the camera (`_board_points`), and the first stage turns it up to 90
+        degrees, so the sides chosen at the start are not those of the pose found. Scored with them, a
+        restart turned a quarter fitted cell frames better than the right pose did (0.83 against 1.47
+        px, a board2 1.1 mm off against 0.3), and every board fit above BOARD_RETRY_PX ran nine more
+        searches for nothing (session 41)."""
+        settled, before, _ = self._search(_board_points(label, start, self.camera), start, BOARD_STAGES)
+        found, _, after = self._search(_board_points(label, settled, self.camera), settled, BOARD_STAGES[1:])
+        return found, before, after
 
     def board_length(self, label: str, pose: np.ndarray) -> tuple[str, np.ndarray, tuple | None]:
         """Which board a fitted board pose is, by its edges: (label, pose, the other length's fit as

@@ -1,6 +1,7 @@
 """A board the network places 25-30 mm along and turned 30-60 degrees: the first search stops where
 most holes meet, across the board, 16 mm off; searched again from `refine._board_restarts` (half and a
-whole slot pitch along, a quarter turn), it is found."""
+whole slot pitch along, a quarter turn), it is found. Each search is scored with the sides that face
+the camera where it settled."""
 
 from __future__ import annotations
 
@@ -46,3 +47,20 @@ def test_a_board_guessed_half_a_pitch_along_and_turned_is_found(scene, monkeypat
     monkeypatch.setattr(refine, "BOARD_RETRY_PX", 2.0)
     label, error, log = read()
     assert error > 10.0, log  # the fault it mends: left 16 mm off
+
+
+def test_a_board_fit_is_costed_with_the_sides_that_face_the_camera_where_it_settled(scene):
+    """Started 80 degrees off, the board is turned back by the first stage, and the sides its start
+    turned to the camera are not those turned there where it lies; its fit is scored with the latter,
+    as `board_cost` scores a pose, so a restart turned a quarter is weighed against the same edges."""
+    image, K, T_cam_table, truth = scene
+    start = truth["board2"] @ P.make((0.004, -0.003, 0.0), P.rot_z(np.radians(80.0)))
+    camera = np.linalg.inv(T_cam_table)[:3, 3]
+    aligner = EdgeAligner(image, K, T_cam_table)
+    found = aligner.board("board2", start)
+    assert error_mm(found, truth["board2"], "board2") < 0.5, aligner.log
+    seen_from_start = refine._board_points("board2", start, camera)
+    seen_there = refine._board_points("board2", found, camera)
+    same = seen_from_start.shape == seen_there.shape and np.allclose(seen_from_start, seen_there)
+    assert not same  # the start did choose other sides
+    assert aligner.log[-1]["edge_px"][1] == pytest.approx(aligner.board_cost("board2", found), abs=1e-3)

@@ -1,9 +1,10 @@
 """`teachcell eval`: a checkpoint on a BOP split, scored as the thesis's tables.
 
-Per class: AP of 2D boxes (IoU >= 0.5); AD-S in mm over the detected instances; ADD-S accuracy
-(correct below 10 % of the diameter, a missed instance counts as wrong); ADD accuracy for the
-asymmetric ones. Three pose variants side by side: the network's raw poses, after the support prior
-(the table from the marker), and after prior, edge alignment and resting-pose verification (what the
+Per class: AP of 2D boxes (IoU >= 0.5); AD-S in mm over the detected instances, the estimate also
+turned by the part's own symmetries (`perception.metrics.adi`); ADD-S accuracy (correct below 10 % of
+the diameter, a missed instance counts as wrong); ADD accuracy for the asymmetric ones. Three pose
+variants side by side: the network's raw poses, after the support prior (the table from the marker),
+and after prior, edge alignment and resting-pose verification (what the
 plugin acts on; scored with the labels it acts on: a board's length as its edges read it, with the
 one-of-each rule that the generator's images and the cell's inventory share, and a look-alike whose
 pose hides its face, or puts it beyond the image's edge, as `unknown_button`; so that variant's AP is
@@ -231,9 +232,9 @@ def score_image(
 ) -> dict:
     """One image: predictions (raw, with the support prior, with prior and edges) matched to its truth
     -> metric rows. `points` and `symmetries`: each class's model points and its BOP symmetry
-    entries (`class_symmetries`), which ADD-S turns the estimate by. `rows` carry the network's labels (raw and prior
-    poses); `rows_edges` the labels the plugin acts on (a board's length as its edges read it;
-    `read_faces`: a look-alike whose aligned pose hides its face is unknown_button)."""
+    entries (`class_symmetries`), which ADD-S turns the estimate by. `rows` carry the network's labels
+    (raw and prior poses); `rows_edges` the labels the plugin acts on (a board's length as its edges
+    read it; `read_faces`: a look-alike whose aligned pose hides its face is unknown_button)."""
     classes = predictor.classes
     csv = []
     t0 = time.perf_counter()

@@ -157,6 +157,19 @@ def fps(checkpoint: str, frames: int, sensor: bool = True, engine: str = "auto")
     }
 
 
+def keep_earlier(result: dict, path: Path) -> None:
+    """A resumed run keeps what the results file at `path` already held and this run did not measure
+    again (the speed, under `--fps-frames 0`; the AR split, without `--data`), instead of writing over
+    it: session 41 lost a speed measurement so, and measured it again."""
+    if not path.exists():
+        return
+    earlier = json.loads(path.read_text())
+    for key, frames in (("fps", "fps_frames"), ("ar_test", "ar_images")):
+        if key not in result and key in earlier:
+            result[key] = earlier[key]
+            result["config"][frames] = earlier.get("config", {}).get(frames, result["config"][frames])
+
+
 def untrained_checkpoint(preset_name: str, like: str, folder: Path) -> str:
     import torch
 
@@ -276,6 +289,8 @@ def main() -> None:
         "ideal_camera": args.ideal_camera,
         "loaded": args.loaded,
     }
+    if args.resume:
+        keep_earlier(result, args.out / f"{name}.json")
     write_json(args.out / f"{name}.json", _clean(result))
     for where in ("cell_scenes", "cell_scenes_loaded", "ar_test"):
         if where in result:

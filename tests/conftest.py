@@ -40,3 +40,21 @@ def puck(lookalike_catalogue):
 @pytest.fixture(scope="module")
 def cap(lookalike_catalogue):
     return "cap_blue"
+
+
+@pytest.fixture(scope="session")
+def two_boards_view():
+    """The cell camera's view of board2 beside board3's end, both in one band of columns
+    (`tests.views.table_view`): a board search's restarts and the pair rules of the boards' lengths are
+    each tested on it, so it is rendered once."""
+    import numpy as np
+
+    from app.scene import Placement
+    from tests.views import table_view
+
+    return table_view(
+        (
+            Placement("board3", (0.46, -0.12), -np.pi / 2 + 0.1, "flat"),
+            Placement("board2", (0.36, -0.02), 0.1, "flat"),
+        )
+    )

@@ -123,19 +123,10 @@ def test_a_weak_detection_of_the_other_board_does_not_hide_it(scene):
     assert error_mm(poses[1], truth["board3"], "board3") < 2.0
 
 
-# board2 beside board3's end, both in one band of columns: cut at CUT_COLUMN the image holds board3's
-# last two holes and its end (a board2 fits it as well as a board3), and all of board2
-PAIR_SPOTS = (
-    Placement("board3", (0.46, -0.12), -np.pi / 2 + 0.1, "flat"),
-    Placement("board2", (0.36, -0.02), 0.1, "flat"),
-)
+# `two_boards_view` (conftest) cut at CUT_COLUMN: the image holds board3's last two holes and its end
+# (a board2 fits it as well as a board3), and all of board2
 CUT_COLUMN = 470
 INVENTORY = ("board2", "board3")
-
-
-@pytest.fixture(scope="module")
-def pair_scene():
-    return table_view(PAIR_SPOTS)
 
 
 def _read_pair(scene, labels):
@@ -153,7 +144,7 @@ def _read_pair(scene, labels):
 
 
 @pytest.mark.parametrize("rule", ["named", "pair"])
-def test_a_pair_named_the_other_way_round_is_read_back(pair_scene, monkeypatch, rule):
+def test_a_pair_named_the_other_way_round_is_read_back(two_boards_view, monkeypatch, rule):
     """The full board2 named board3 reads as a board2 by its own edges, and then both carry one name:
     the cut board3, which fits either length, is the one renamed (`_one_of_each` with
     NAMED_MARGIN_PX); or, the names left crossed, the two fit better the other way round together
@@ -162,19 +153,19 @@ def test_a_pair_named_the_other_way_round_is_read_back(pair_scene, monkeypatch, 
         monkeypatch.setattr(resting, "NAMED_MARGIN_PX", np.inf)
     else:
         monkeypatch.setattr(resting, "_swapped_pair", lambda *args: None)
-    labels, errors, log = _read_pair(pair_scene, ["board2", "board3"])
+    labels, errors, log = _read_pair(two_boards_view, ["board2", "board3"])
     assert labels == ["board3", "board2"] and max(errors) < 1.5, (labels, errors, log)
 
 
-def test_without_them_the_pair_stays_crossed(pair_scene, monkeypatch):
+def test_without_them_the_pair_stays_crossed(two_boards_view, monkeypatch):
     monkeypatch.setattr(resting, "NAMED_MARGIN_PX", np.inf)
     monkeypatch.setattr(resting, "_swapped_pair", lambda *args: None)
-    labels, errors, log = _read_pair(pair_scene, ["board2", "board3"])
+    labels, errors, log = _read_pair(two_boards_view, ["board2", "board3"])
     assert labels == ["board2", "board3"] and min(errors) > 15.0, (labels, errors, log)
 
 
-def test_a_pair_read_right_stays(pair_scene):
-    labels, errors, log = _read_pair(pair_scene, ["board3", "board2"])
+def test_a_pair_read_right_stays(two_boards_view):
+    labels, errors, log = _read_pair(two_boards_view, ["board3", "board2"])
     assert labels == ["board3", "board2"] and max(errors) < 1.5, (labels, errors, log)
 
 

@@ -8,22 +8,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.scene import Placement
 from domains import pose as P
 from perception import refine
 from perception.posenet.resting import prior_poses
 from perception.refine import EdgeAligner
-from tests.views import error_mm, table_view
-
-PLACED = (
-    Placement("board3", (0.46, -0.12), -np.pi / 2 + 0.1, "flat"),
-    Placement("board2", (0.36, -0.02), 0.1, "flat"),
-)
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return table_view(PLACED)
+from tests.views import error_mm
 
 
 def _half_pitch_only(fit: np.ndarray, pitch: float) -> list[np.ndarray]:
@@ -32,8 +21,8 @@ def _half_pitch_only(fit: np.ndarray, pitch: float) -> list[np.ndarray]:
 
 
 @pytest.mark.parametrize("along, turn_deg", [(0.025, 30.0), (0.03, 60.0)])
-def test_a_board_guessed_half_a_pitch_along_and_turned_is_found(scene, monkeypatch, along, turn_deg):
-    image, K, T_cam_table, truth = scene
+def test_a_board_guessed_half_a_pitch_along_and_turned_is_found(two_boards_view, monkeypatch, along, turn_deg):
+    image, K, T_cam_table, truth = two_boards_view
     guess = truth["board2"] @ P.make((along, 0.0, 0.0), P.rot_z(np.radians(turn_deg)))
 
     def read():
@@ -49,11 +38,11 @@ def test_a_board_guessed_half_a_pitch_along_and_turned_is_found(scene, monkeypat
     assert error > 10.0, log  # the fault it mends: left 16 mm off
 
 
-def test_a_board_fit_is_costed_with_the_sides_that_face_the_camera_where_it_settled(scene):
+def test_a_board_fit_is_costed_with_the_sides_that_face_the_camera_where_it_settled(two_boards_view):
     """Started 80 degrees off, the board is turned back by the first stage, and the sides its start
     turned to the camera are not those turned there where it lies; its fit is scored with the latter,
     as `board_cost` scores a pose, so a restart turned a quarter is weighed against the same edges."""
-    image, K, T_cam_table, truth = scene
+    image, K, T_cam_table, truth = two_boards_view
     start = truth["board2"] @ P.make((0.004, -0.003, 0.0), P.rot_z(np.radians(80.0)))
     camera = np.linalg.inv(T_cam_table)[:3, 3]
     aligner = EdgeAligner(image, K, T_cam_table)

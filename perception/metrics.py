@@ -38,11 +38,12 @@ def adi(points: np.ndarray, R_est, t_est, R_gt, t_gt, symmetries: dict | None = 
     and the least is what the sampled points would read if they were the whole surface."""
     truth = _posed(points, R_gt, t_gt)
     R_est, t_est = np.asarray(R_est, float), np.asarray(t_est, float).reshape(3)
+    symmetries = symmetries or {}
     candidates = [(R_est, t_est)]
-    for flat in (symmetries or {}).get("symmetries_discrete", []):
+    for flat in symmetries.get("symmetries_discrete", []):
         S = np.asarray(flat, float).reshape(4, 4)
         candidates.append((R_est @ S[:3, :3], R_est @ (S[:3, 3] / 1000.0) + t_est))
-    for axis in (symmetries or {}).get("symmetries_continuous", []):
+    for axis in symmetries.get("symmetries_continuous", []):
         candidates += [_best_turn(points, R, t, truth, axis) for R, t in list(candidates)]
     best = np.inf
     for R, t in candidates:

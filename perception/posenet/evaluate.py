@@ -4,12 +4,12 @@ Per class: AP of 2D boxes (IoU >= 0.5); AD-S in mm over the detected instances, 
 turned by the part's own symmetries (`perception.metrics.adi`); ADD-S accuracy (correct below 10 % of
 the diameter, a missed instance counts as wrong); ADD accuracy for the asymmetric ones. Three pose
 variants side by side: the network's raw poses, after the support prior (the table from the marker),
-and after prior, edge alignment and resting-pose verification (what the
-plugin acts on; scored with the labels it acts on: a board's length as its edges read it, with the
-one-of-each rule that the generator's images and the cell's inventory share, and a look-alike whose
-pose hides its face, or puts it beyond the image's edge, as `unknown_button`; so that variant's AP is
-its own). Writes `metrics.json`, a BOP19 `results.csv` (prior poses) and
-overlay images with the acting poses and labels (red) and the true (green) 3D boxes.
+and after prior, edge alignment and resting-pose verification (what the plugin acts on; scored with
+the labels it acts on: a board's length as its edges read it, with the one-of-each rule that the
+generator's images and the cell's inventory share, and a look-alike whose pose hides its face, or puts
+it beyond the image's edge, as `unknown_button`; so that variant's AP is its own). Writes
+`metrics.json`, a BOP19 `results.csv` (prior poses) and overlay images with the acting poses and
+labels (red) and the true (green) 3D boxes.
 """
 
 from __future__ import annotations

@@ -438,7 +438,9 @@ class EdgeAligner:
         degrees, so the sides chosen at the start are not those of the pose found. Scored with them, a
         restart turned a quarter fitted cell frames better than the right pose did (0.83 against 1.47
         px, a board2 1.1 mm off against 0.3), and every board fit above BOARD_RETRY_PX ran nine more
-        searches for nothing (session 41)."""
+        searches for nothing (session 41). The first pass keeps its fine stages although they are
+        searched again: with the coarse stage alone before the second pass, fresh near seed 23 fell
+        from 98.88 to 98.79 % class-mean ADD-S, 5 of its board2s lost (session 42)."""
         settled, before, _ = self._search(_board_points(label, start, self.camera), start, BOARD_STAGES)
         found, _, after = self._search(_board_points(label, settled, self.camera), settled, BOARD_STAGES[1:])
         return found, before, after

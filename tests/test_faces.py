@@ -11,7 +11,7 @@ from domains import pose as P
 from domains.buttons.catalogue import LOOK_ALIKES
 from perception.faces import read_face
 from perception.metrics import add
-from perception.posenet.resting import read_faces
+from perception.posenet.resting import _one_look_alike_each, read_faces
 
 
 @pytest.fixture(scope="module")
@@ -97,3 +97,41 @@ def test_a_reading_whose_face_shows_no_design_is_not_a_part(cap):
     at_cap[:2, 3] = truth[cap][:2, 3]  # standing where the cap lies, the head at a red button's height
     labels, _ = read_faces(["red_button", "red_button"], [at_cap, truth["red_button"]], T_cam_table, image=image, K=K)
     assert labels == [None, "red_button"]
+
+
+def test_a_face_that_confirms_a_name_keeps_it_from_the_unconfirmed_readings_of_it():
+    """The cell holds one red button: a face read as red settles where it is. Another red reading whose
+    face said nothing sure, apart from it, is some other part (unknown_button, for the naming); one
+    beside it is the same part seen twice (dropped); a held part, and a name no face confirmed, keep
+    theirs."""
+    at = [P.make((x, y, 0.016)) for x, y in [(0.40, 0.10), (0.25, 0.20), (0.405, 0.10), (0.30, -0.10), (0.2, 0.0)]]
+    labels = ["red_button", "red_button", "red_button", "red_button", "arrow_button"]
+    assert _one_look_alike_each(labels, at, confirmed=[0], skip=(3,)) == [
+        "red_button",
+        "unknown_button",
+        None,
+        "red_button",
+        "arrow_button",
+    ]
+    assert _one_look_alike_each(labels, at, confirmed=[]) == labels
+    assert _one_look_alike_each(labels, at, confirmed=[4]) == labels
+
+
+def test_beside_the_look_alikes_the_real_red_is_handed_over_not_the_cap(tmp_path, monkeypatch):
+    """bench/solve.py --clutter lookalikes, three seed 66, the shipped net: the blue cap, lying, read as
+    a red button at 0.879 and the real red at 0.868; the cap's face at its aligned pose read unsure,
+    the red's red beyond doubt. The plugin hands over the real red (within 5 mm) and names nothing
+    red at the cap, so the goal is planned on what is there."""
+    from app.executor import observe
+    from bench.solve import _clutter_objects, make_task
+    from perception.posenet.plugin import PosenetPerception, default_checkpoint
+
+    monkeypatch.setenv("TEACHCELL_OBJECTS", str((tmp_path / "objects").resolve()))
+    clutter = tuple(_clutter_objects("lookalikes", tmp_path / "objects").split(","))
+    scene, _ = make_task("three", 66, clutter)
+    with Cell(scene) as cell:
+        found = {d.name: d.pose for d in PosenetPerception(default_checkpoint()).perceive(observe(cell))}
+        red, cap = cell.pose("red_button"), cell.pose("cap_blue")
+    assert "red_button" in found, sorted(n for n in found if n)
+    assert np.linalg.norm(found["red_button"][:3, 3] - red[:3, 3]) < 0.005
+    assert np.linalg.norm(found["red_button"][:3, 3] - cap[:3, 3]) > 0.1

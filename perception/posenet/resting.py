@@ -867,10 +867,14 @@ def read_faces(
     label is None, not a part, and the callers act on it not at all. Beside the untrained look-alikes
     (bench/solve.py --clutter, 40 `three` first looks, the shipped net) a blue cap lying on its side
     read as a standing red button 6-8 mm off, outscoring the real one, three times; its face read
-    1.00-1.04 where every real look-alike's face read 3.7 or more. Parts in `skip` (held) keep theirs."""
+    1.00-1.04 where every real look-alike's face read 3.7 or more. Parts in `skip` (held) keep theirs.
+
+    The cell holds each look-alike once, so a face that names its design confidently settles that name
+    (`_one_look_alike_each`)."""
     from perception.faces import read_face
 
     out, poses = list(labels), list(poses_table)
+    confirmed: list[int] = []
     for i, (label, T) in enumerate(zip(labels, poses_table, strict=True)):
         if label not in (*LOOK_ALIKES, UNKNOWN_BUTTON) or T is None or i in skip:
             continue
@@ -890,7 +894,27 @@ def read_faces(
         elif reading is not None and reading.confident():
             out[i] = reading.design
             poses[i] = T @ P.make(rotation=P.rot_z(reading.turn))
-    return out, poses
+            confirmed.append(i)
+    return _one_look_alike_each(out, poses, confirmed, skip), poses
+
+
+def _one_look_alike_each(labels: list, poses: list, confirmed: list[int], skip: tuple = ()) -> list:
+    """The labels with each look-alike name a face confirmed (`confirmed`: the indices whose face read
+    their design confidently) kept from the other readings of that name whose faces did not confirm
+    it: one apart from every confirmed one is another part, `unknown_button` for its face or the
+    elimination to name; one beside a confirmed one is that part seen twice, and is dropped (None).
+    The one-reading-per-name choice after it goes by score: beside the untrained look-alikes
+    (bench/solve.py --clutter lookalikes, three seed 66) a blue cap lying on its side, read as a red
+    button at 0.879 whose face read unsure (contrast 1.28), took the name from the real red (0.868,
+    its face 1975), and the goal was found unsolvable. A new list; held parts (`skip`) keep theirs."""
+    out = list(labels)
+    for name in LOOK_ALIKES:
+        sure = [j for j in confirmed if out[j] == name]
+        for i, label in enumerate(out):
+            if label != name or not sure or i in confirmed or i in skip or poses[i] is None:
+                continue
+            out[i] = UNKNOWN_BUTTON if all(_apart(poses[i], poses[j]) for j in sure) else None
+    return out
 
 
 def slot_rule(board_world: np.ndarray) -> np.ndarray:

@@ -115,7 +115,7 @@ def picture(data: Path, split: str, checkpoint: str, index: int, path: Path) -> 
     truth = [(names[g.cls], np.r_[np.c_[g.R, g.t], [[0, 0, 0, 1]]]) for g in f.instances]
     _, rule = table_poses(predictor, dets, f.T_cam_table)
     labels, acting = table_poses(predictor, dets, f.T_cam_table, aligner=EdgeAligner(rgb, f.K, f.T_cam_table))
-    labels, acting = read_faces(labels, acting, f.T_cam_table, image=rgb, K=f.K)
+    labels, acting = read_faces(labels, acting, f.T_cam_table, image=rgb, K=f.K, scores=[d.score for d in dets])
     panels = []
     views = (
         ("network + support prior", [d.label for d in dets], rule),

@@ -197,7 +197,8 @@ def network_located(predictor, frame, variants=("edges",)) -> dict[str, list]:
     for v in variants:
         aligner = EdgeAligner(rgb, frame.K, frame.T_cam_table) if v == "edges" else None
         labels, poses = table_poses(predictor, dets, frame.T_cam_table, aligner=aligner)
-        labels, poses = read_faces(labels, poses, frame.T_cam_table, image=rgb, K=frame.K)
+        scores = [d.score for d in dets]
+        labels, poses = read_faces(labels, poses, frame.T_cam_table, image=rgb, K=frame.K, scores=scores)
         out[v] = [(lb, d.score, T) for lb, d, T in zip(labels, dets, poses, strict=True) if lb is not None]
     return out
 

@@ -246,7 +246,8 @@ def score_image(
         aligner = EdgeAligner(f.rgb, f.K, f.T_cam_table)
         # one of each object, as the generator places them and as the cell's inventory says
         acted, in_table = table_poses(predictor, dets, f.T_cam_table, aligner=aligner, inventory=classes.names)
-        acted, in_table = read_faces(acted, in_table, f.T_cam_table, image=f.rgb, K=f.K)
+        scores = [d.score for d in dets]
+        acted, in_table = read_faces(acted, in_table, f.T_cam_table, image=f.rgb, K=f.K, scores=scores)
         edges = [f.T_cam_table @ T for T in in_table]
     else:
         prior = edges = [d.T for d in dets]

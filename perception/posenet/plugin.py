@@ -304,7 +304,7 @@ class PosenetPerception(Perception):
         else:
             labels, in_table = [d.label for d in raw], [np.linalg.solve(T_cam_table, d.T) for d in raw]
         if self.prior:
-            labels, in_table = read_faces(labels, in_table, T_cam_table, skip, image, K)
+            labels, in_table = read_faces(labels, in_table, T_cam_table, skip, image, K, [d.score for d in raw])
         located = [
             (lb, d.score, world_of_table @ T) for lb, d, T in zip(labels, raw, in_table, strict=True) if lb is not None
         ]

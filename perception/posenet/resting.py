@@ -853,6 +853,7 @@ def read_faces(
     skip: tuple[int, ...] = (),
     image: np.ndarray | None = None,
     K: np.ndarray | None = None,
+    scores: list[float] | None = None,
 ) -> tuple[list[str | None], list]:
     """The labels (and poses) a robot may act on, from each look-alike's face at its pose after the
     support prior and edge alignment. A face turned from the camera (the thesis's angle rule,
@@ -870,7 +871,11 @@ def read_faces(
     1.00-1.04 where every real look-alike's face read 3.7 or more. Parts in `skip` (held) keep theirs.
 
     The cell holds each look-alike once, so a face that names its design confidently settles that name
-    (`_one_look_alike_each`)."""
+    (`_one_look_alike_each`) among the readings at ACTING_SCORE or more (`scores`: the readings'; none
+    given, every reading counts). A weak reading neither settles a name nor loses one: on the fresh
+    near set of seed 23, scored down to 0.05, the safety button's red head read as the red button's
+    face at 0.05-0.12 and took the name from the real red button (0.06-0.94, its face unsure) in 5
+    images, and 207 of the 2,000 images changed where 11 change with the weak readings left out."""
     from perception.faces import read_face
 
     out, poses = list(labels), list(poses_table)
@@ -895,7 +900,9 @@ def read_faces(
             out[i] = reading.design
             poses[i] = T @ P.make(rotation=P.rot_z(reading.turn))
             confirmed.append(i)
-    return _one_look_alike_each(out, poses, confirmed, skip), poses
+    weak = tuple(i for i in range(len(out)) if scores is not None and scores[i] < ACTING_SCORE)
+    settled = [i for i in confirmed if i not in weak]
+    return _one_look_alike_each(out, poses, settled, (*skip, *weak)), poses
 
 
 def _one_look_alike_each(labels: list, poses: list, confirmed: list[int], skip: tuple = ()) -> list:
@@ -906,7 +913,8 @@ def _one_look_alike_each(labels: list, poses: list, confirmed: list[int], skip: 
     The one-reading-per-name choice after it goes by score: beside the untrained look-alikes
     (bench/solve.py --clutter lookalikes, three seed 66) a blue cap lying on its side, read as a red
     button at 0.879 whose face read unsure (contrast 1.28), took the name from the real red (0.868,
-    its face 1975), and the goal was found unsolvable. A new list; held parts (`skip`) keep theirs."""
+    its face 1975), and the goal was found unsolvable. A new list; the readings in `skip` (held parts,
+    weak readings) keep theirs."""
     out = list(labels)
     for name in LOOK_ALIKES:
         sure = [j for j in confirmed if out[j] == name]

@@ -99,22 +99,20 @@ def test_a_reading_whose_face_shows_no_design_is_not_a_part(cap):
     assert labels == [None, "red_button"]
 
 
-def test_a_face_that_confirms_a_name_keeps_it_from_the_unconfirmed_readings_of_it():
-    """The cell holds one red button: a face read as red settles where it is. Another red reading whose
-    face said nothing sure, apart from it, is some other part (unknown_button, for the naming); one
-    beside it is the same part seen twice (dropped); a held part, and a name no face confirmed, keep
-    theirs."""
-    at = [P.make((x, y, 0.016)) for x, y in [(0.40, 0.10), (0.25, 0.20), (0.405, 0.10), (0.30, -0.10), (0.2, 0.0)]]
+def test_a_face_that_confirms_a_name_holds_it_against_the_unconfirmed_readings_of_it():
+    """The cell holds one red button: a face read as red settles where it is, and the other red
+    readings, whose faces said nothing sure, are dropped, near it or apart, whatever their scores; a
+    held part, and a name no face confirmed, keep theirs."""
     labels = ["red_button", "red_button", "red_button", "red_button", "arrow_button"]
-    assert _one_look_alike_each(labels, at, confirmed=[0], skip=(3,)) == [
+    assert _one_look_alike_each(labels, confirmed=[0], skip=(3,)) == [
         "red_button",
-        "unknown_button",
+        None,
         None,
         "red_button",
         "arrow_button",
     ]
-    assert _one_look_alike_each(labels, at, confirmed=[]) == labels
-    assert _one_look_alike_each(labels, at, confirmed=[4]) == labels
+    assert _one_look_alike_each(labels, confirmed=[]) == labels
+    assert _one_look_alike_each(labels, confirmed=[4]) == labels
 
 
 def test_beside_the_look_alikes_the_real_red_is_handed_over_not_the_cap(tmp_path, monkeypatch):

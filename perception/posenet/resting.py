@@ -902,26 +902,24 @@ def read_faces(
             confirmed.append(i)
     weak = tuple(i for i in range(len(out)) if scores is not None and scores[i] < ACTING_SCORE)
     settled = [i for i in confirmed if i not in weak]
-    return _one_look_alike_each(out, poses, settled, (*skip, *weak)), poses
+    return _one_look_alike_each(out, settled, (*skip, *weak)), poses
 
 
-def _one_look_alike_each(labels: list, poses: list, confirmed: list[int], skip: tuple = ()) -> list:
+def _one_look_alike_each(labels: list, confirmed: list[int], skip: tuple = ()) -> list:
     """The labels with each look-alike name a face confirmed (`confirmed`: the indices whose face read
-    their design confidently) kept from the other readings of that name whose faces did not confirm
-    it: one apart from every confirmed one is another part, `unknown_button` for its face or the
-    elimination to name; one beside a confirmed one is that part seen twice, and is dropped (None).
-    The one-reading-per-name choice after it goes by score: beside the untrained look-alikes
-    (bench/solve.py --clutter lookalikes, three seed 66) a blue cap lying on its side, read as a red
-    button at 0.879 whose face read unsure (contrast 1.28), took the name from the real red (0.868,
-    its face 1975), and the goal was found unsolvable. A new list; the readings in `skip` (held parts,
-    weak readings) keep theirs."""
+    their design confidently) held by the confirmed readings alone: the other readings of that name,
+    whose faces did not confirm it, are dropped (None), as the naming drops every reading of a name but
+    its best. So the face, not the score, picks the reading that keeps the name: beside the untrained
+    look-alikes (bench/solve.py --clutter lookalikes, three seed 66) a blue cap lying on its side, read
+    as a red button at 0.879 whose face read unsure (contrast 1.28), took the name from the real red
+    (0.868, its face 1975), and the goal was found unsolvable. Turned into `unknown_button` instead,
+    the readings a face outvoted cost the unknown class 0.015 AP on fresh near seed 23 (readings on a
+    board, on the other look-alike), and the elimination would name them. A new list; the readings
+    in `skip` (held parts, weak readings) keep theirs."""
     out = list(labels)
     for name in LOOK_ALIKES:
-        sure = [j for j in confirmed if out[j] == name]
-        for i, label in enumerate(out):
-            if label != name or not sure or i in confirmed or i in skip or poses[i] is None:
-                continue
-            out[i] = UNKNOWN_BUTTON if all(_apart(poses[i], poses[j]) for j in sure) else None
+        if any(out[j] == name for j in confirmed):
+            out = [None if lb == name and i not in confirmed and i not in skip else lb for i, lb in enumerate(out)]
     return out
 
 

@@ -101,8 +101,8 @@ def test_a_reading_whose_face_shows_no_design_is_not_a_part(cap):
 
 def test_a_face_that_confirms_a_name_holds_it_against_the_unconfirmed_readings_of_it():
     """The cell holds one red button: a face read as red settles where it is, and the other red
-    readings, whose faces said nothing sure, are dropped, near it or apart, whatever their scores; a
-    held part, and a name no face confirmed, keep theirs."""
+    readings, whose faces said nothing sure, are dropped, near it or apart; a reading left out (held,
+    or under the acting score), and a name no face confirmed, keep theirs."""
     labels = ["red_button", "red_button", "red_button", "red_button", "arrow_button"]
     assert _one_look_alike_each(labels, confirmed=[0], skip=(3,)) == [
         "red_button",

@@ -121,11 +121,12 @@ def test_beside_the_look_alikes_the_real_red_is_handed_over_not_the_cap(tmp_path
     the red's red beyond doubt. The plugin hands over the real red (within 5 mm) and names nothing
     red at the cap, so the goal is planned on what is there."""
     from app.executor import observe
-    from bench.solve import _clutter_objects, make_task
+    from bench.decoys import lookalike_objects
+    from bench.solve import make_task
     from perception.posenet.plugin import PosenetPerception, default_checkpoint
 
     monkeypatch.setenv("TEACHCELL_OBJECTS", str((tmp_path / "objects").resolve()))
-    clutter = tuple(_clutter_objects("lookalikes", tmp_path / "objects").split(","))
+    clutter = tuple(lookalike_objects(tmp_path / "objects").split(","))
     scene, _ = make_task("three", 66, clutter)
     with Cell(scene) as cell:
         found = {d.name: d.pose for d in PosenetPerception(default_checkpoint()).perceive(observe(cell))}

@@ -139,3 +139,43 @@ def read_face(image_rgb: np.ndarray, K: np.ndarray, T_cam_obj: np.ndarray, candi
     # the design read k samples further round matches: the button is turned by -k steps from its pose
     turn = -best[order[0]] * 2 * np.pi / TURNS
     return FaceReading(order[0], float(turn), residuals, float(contrast), evidence)
+
+
+# a look-alike's body, the dark grey both share (catalogue body_rgba 0.18, 0.18, 0.2), as the cell's
+# renders show it: HSV value (0-255) within BODY_VALUE, saturation at most BODY_SATURATION. On the
+# fresh near AR set of seed 23, every lying look-alike found with its face turned away had a median
+# value of 28-57 and saturation 14-47 over its silhouette; a blue cap, a yellow puck or a grey plate
+# is coloured or lighter, and beyond the image's region of interest the composite is black
+BODY_VALUE = (10, 80)
+BODY_SATURATION = 100
+MIN_BODY_SHARE = 0.7  # of a silhouette's pixels inside the image: less, and the body is not what is there
+
+
+def body_share(image_rgb: np.ndarray, K: np.ndarray, T_cam_obj: np.ndarray, name: str) -> float:
+    """The share of look-alike `name`'s silhouette at `T_cam_obj` (the hull of its cylinders' rims) whose
+    pixels show the body's dark grey (BODY_VALUE, BODY_SATURATION); 0 where none of it is in the image.
+    A look-alike whose face is turned away shows only its body, so its outline and its colour are all
+    that says a look-alike is there: the edges alone fit a lying button's outline onto a blue cap's or
+    a grey plate's (the untrained look-alikes' test set: 191 such fits in 200 images, 7 of them
+    body-coloured)."""
+    spec = BUTTONS[name]
+    ring = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
+    rims = [
+        np.column_stack(
+            [c.radius * np.cos(ring), c.radius * np.sin(ring), np.full(ring.size, c.z + end * c.length / 2)]
+        )
+        for c in spec.parts
+        for end in (-1, 1)
+    ]
+    cam = np.concatenate(rims) @ T_cam_obj[:3, :3].T + T_cam_obj[:3, 3]
+    if np.any(cam[:, 2] <= 1e-3):
+        return 0.0
+    px = cam[:, :2] / cam[:, 2:] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    mask = np.zeros(image_rgb.shape[:2], np.uint8)
+    cv2.fillConvexPoly(mask, cv2.convexHull(np.round(px).astype(np.int32)), 1)
+    hsv = cv2.cvtColor(image_rgb, cv2.COLOR_RGB2HSV)[mask > 0]
+    if not len(hsv):
+        return 0.0
+    value, saturation = hsv[:, 2], hsv[:, 1]
+    body = (value >= BODY_VALUE[0]) & (value <= BODY_VALUE[1]) & (saturation <= BODY_SATURATION)
+    return float(np.mean(body))

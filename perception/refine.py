@@ -662,15 +662,22 @@ class EdgeAligner:
         off, 5-10 mm away, while the true pose, refined, fitted their edges as well or better
         (1.26-2.11 px against 1.50-2.15). What a wrong fit leaves to tell is its face (`by_the_face`),
         which then asks for these."""
-        model = _body(label)
-        ranked = sorted(self._lying_starts(model, pose), key=lambda s: s[1])
         heading = np.arctan2(pose[1, 2], pose[0, 2])  # a lying button's axis, seen from above
-        others = [
-            start
-            for start, _ in ranked
-            if abs(np.angle(np.exp(1j * (np.arctan2(start[1, 2], start[0, 2]) - heading)))) > LYING_APART
-        ]
-        return [self.fit(label, name, start, whole_turn=False) for start in others[:count]]
+
+        def apart(start: np.ndarray) -> bool:
+            return abs(np.angle(np.exp(1j * (np.arctan2(start[1, 2], start[0, 2]) - heading)))) > LYING_APART
+
+        return self.lying_fits(label, name, pose, apart, count)
+
+    def lying_fits(
+        self, label: str, name: str, pose: np.ndarray, keep, count: int = LYING_ALTERNATIVES
+    ) -> list[tuple[np.ndarray, float]]:
+        """The coarse stage's `count` best starting turns about `pose` (table frame) that `keep` (a
+        table-frame pose -> bool) accepts, each refined by `fit`: [(pose, mean edge px)], best start
+        first. How a hypothesis the whole-turn search passed over is asked for by what it must show."""
+        ranked = sorted(self._lying_starts(_body(label), pose), key=lambda s: s[1])
+        kept = [start for start, _ in ranked if keep(start)][:count]
+        return [self.fit(label, name, start, whole_turn=False) for start in kept]
 
     def _outline_costs(
         self, local: np.ndarray, rotations: np.ndarray, centre: np.ndarray, offsets: np.ndarray

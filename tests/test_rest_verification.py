@@ -10,6 +10,7 @@ from app.cell import Cell
 from app.scene import Placement, SceneSpec
 from domains import pose as P
 from domains.buttons.catalogue import BUTTONS
+from perception.faces import MIN_BODY_SHARE, body_share
 from perception.posenet.data import hull_box
 from perception.posenet.resting import _face_at, by_the_face, prior_poses, read_faces, rest_choice, support_prior
 from perception.refine import EdgeAligner, body_outline
@@ -179,3 +180,53 @@ def test_a_lying_look_alike_fitted_at_a_wrong_turn_is_found_by_its_face(scene, t
     assert name == "side" and np.linalg.norm(pose[:3, 3] - arrow[:3, 3]) < 0.001
     assert _heading_apart(pose, arrow) < np.radians(5)
     assert _face_at(aligner, pose).shows_a_design() and cost < handed[1]
+
+
+def test_a_lying_look_alike_whose_face_is_away_is_found_where_every_fit_shows_a_blank_face(scene):
+    """A look-alike lying with its face turned from the camera shows its stem's dark end, and the
+    whole-turn search can fit it as a face-on button well off (fresh near AR sets: stood up 4-6 mm off,
+    or lying end for end 17-22 mm off, while the prior's start lay 1-8 mm from the truth). Every
+    hypothesis then puts the face on the dark body, no design shows, and the reading was dropped as no
+    part. Searched again over the turns that hide the face, from the prior's start, the lying fit is
+    found: face away, so `unknown_button` for the face rules, not a part lost."""
+    image, K, T_cam_table, truth = scene
+    aligner = EdgeAligner(image, K, T_cam_table)
+    red = truth["red_button"]
+    face = BUTTONS["red_button"].face_centre
+    end_over = red.copy()  # lying end for end, 10 mm back along its axis: its face on the stem's end
+    end_over[:3, :3] = P.rot_z(np.pi)[:3, :3] @ red[:3, :3]
+    end_over[:2, 3] -= 0.010 * end_over[:2, 2] / np.linalg.norm(end_over[:2, 2])
+    handed = aligner.fit("red_button", "side", end_over, whole_turn=False)
+    upright = next(r for r in BUTTONS["red_button"].resting_poses if r.name == "upright")
+    T_table_cam = np.linalg.inv(T_cam_table)
+    standing = aligner.fit("red_button", "upright", support_prior("red_button", red, T_table_cam, rest=upright))
+    for pose, _ in (handed, standing):  # every fit turns the face to the camera and shows no design
+        reading = _face_at(aligner, pose)
+        assert reading is not None and not reading.shows_a_design()
+    start = red.copy()
+    start[:2, 3] += (0.004, -0.003)  # the prior's start: the network's centre on the table, a few mm off
+    fits = {"side": handed, "upright": standing}
+    name, (pose, _) = by_the_face(aligner, "red_button", fits, "side", {"side": start})
+    assert name == "side" and not face_visible(T_cam_table @ pose, face)
+    assert np.linalg.norm(pose[:3, 3] - red[:3, 3]) < 0.002
+    labels, _ = read_faces(["red_button"], [pose], T_cam_table, image=image, K=K)
+    assert labels == ["unknown_button"]
+
+
+def test_the_body_share_tells_a_look_alike_body_from_a_coloured_part_of_its_size(scene):
+    """The red button lying with its face turned away shows its dark grey body over most of its
+    silhouette; the same silhouette repainted the blue of the untrained cap, or moved onto the bare
+    table, does not: what keeps a cap fitted as a face-away button from being handed over."""
+    import cv2
+
+    image, K, T_cam_table, truth = scene
+    T = T_cam_table @ truth["red_button"]
+    assert not face_visible(T, BUTTONS["red_button"].face_centre)
+    assert body_share(image, K, T, "red_button") >= 0.9
+    hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
+    hsv[..., 0], hsv[..., 1] = 110, 205  # OpenCV hue of the cap's blue; its saturation, as rendered
+    hsv[..., 2] = np.maximum(hsv[..., 2], 120)
+    assert body_share(cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB), K, T, "red_button") < 0.1
+    beside = T.copy()
+    beside[:3, 3] += T_cam_table[:3, :3] @ np.array([0.0, 0.06, 0.0])  # 6 cm along the table: no part there
+    assert body_share(image, K, beside, "red_button") < MIN_BODY_SHARE

@@ -20,7 +20,7 @@ import numpy as np
 from domains import pose as P
 from domains.buttons.catalogue import BOARDS, BUTTONS, LOOK_ALIKES, UNKNOWN_BUTTON
 from domains.objects import BoardSpec
-from perception.faces import FaceReading, read_face
+from perception.faces import MIN_BODY_SHARE, FaceReading, body_share, read_face
 from perception.posenet.data import cut_by_image
 from perception.visibility import MIN_FACE_PX, face_px_in_frame, face_visible
 
@@ -713,7 +713,7 @@ def verify_rest(
     by_face = False
     if _spec(label).name in LOOK_ALIKES:
         before = fits[chosen][0]
-        chosen, fits[chosen] = by_the_face(aligner, label, fits, chosen)
+        chosen, fits[chosen] = by_the_face(aligner, label, fits, chosen, candidates)
         by_face = fits[chosen][0] is not before
     aligner.log.append(
         {
@@ -736,7 +736,9 @@ def verify_rest(
     return fits[chosen][0]
 
 
-def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tuple[np.ndarray, float]]:
+def by_the_face(
+    aligner, label: str, fits: dict, chosen: str, starts: dict | None = None
+) -> tuple[str, tuple[np.ndarray, float]]:
     """A look-alike's resting hypothesis checked against its face, which the edges see poorly: the
     black arrow face on the dark body has no outline, the head is only 3 mm a side wider than the stem,
     and a lying button's two ends fit its edges alike often enough (of the validation split's 125 lying
@@ -751,8 +753,10 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
       choice (a lying button whose red face showed at a grazing angle, fitted lying at 1.6 px, was
       stood up at 4.2 px because the standing pose's face fell on that red: fresh near AR set, seed
       23, three such; the same at margins 1 and 2 px, 0.5 px turned arrows the wrong way);
-    - where none does, a hypothesis turning its face to the camera without a design gives way to the
-      best one whose face is turned away, if that fits the edges within FACE_AWAY_MARGIN_PX;
+    - where none does (or none within that margin), a hypothesis turning its face to the camera
+      without a design gives way to the best one whose face is turned away, the lying poses that turn
+      it away searched for among them (`_face_away`), if that fits the edges within
+      FACE_AWAY_MARGIN_PX;
     - the edges' choice stands where its face is turned to the camera but too little of it lies in
       the image to read.
     `fits`: hypothesis name -> (table-frame pose, edge px) from `verify_rest`. Returns the chosen name
@@ -799,17 +803,17 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
         # may be this very face (near AR test split: a red button standing at the image's bottom edge,
         # its face half beyond it, was laid down where the lying face fell on its red top)
         pick = mine
-    elif showing:
-        pick = mine if any(h is mine for h in showing) else min(showing, key=lambda h: h[2])
-        if pick[2] > mine[2] + FACE_SHOW_MARGIN_PX:
-            pick = mine
-    elif mine[3] is not None:  # its face turned to the camera, no design on it
-        away = [h for h in hypotheses if h[3] is None]
-        pick = min(away, key=lambda h: h[2]) if away else mine
-        if pick[2] > mine[2] + FACE_AWAY_MARGIN_PX:
-            pick = mine
     else:
-        pick = mine
+        pick = None
+        if showing:
+            best = mine if any(h is mine for h in showing) else min(showing, key=lambda h: h[2])
+            pick = best if best[2] <= mine[2] + FACE_SHOW_MARGIN_PX else None
+        if pick is None and mine[3] is not None:  # its face turned to the camera, no design on it
+            hypotheses += _face_away(aligner, label, fits, starts or {})
+            away = [h for h in hypotheses if h[3] is None]
+            best = min(away, key=lambda h: h[2]) if away else mine
+            pick = best if best[2] <= mine[2] + FACE_AWAY_MARGIN_PX else None
+        pick = pick or mine
     aligner.log.append(
         {
             "label": label,
@@ -819,6 +823,38 @@ def by_the_face(aligner, label: str, fits: dict, chosen: str) -> tuple[str, tupl
         }
     )
     return pick[0], (pick[1], pick[2])
+
+
+def _face_away(aligner, label: str, fits: dict, starts: dict) -> list:
+    """Lying hypotheses that turn the face away from the camera, searched for where every fit turned
+    it to the camera and none showed a design: a look-alike lying with its face away shows its stem's
+    dark end, which the whole-turn search fitted as a face-on button 4-22 mm off (stood up, or lying
+    end for end), whose face then read no design and the part was dropped. Seven of the 19
+    `unknown_button` misses on the fresh near sets of seeds 23, 24 and 27 were that, while the prior's
+    own start lay 1-8 mm from the truth in six. So each lying hypothesis is searched again, from its
+    prior start and from its fit, over the turns whose face is turned away, the best two refined:
+    [(name, pose, edge px, None)], those whose face is still turned away after refinement and whose
+    silhouette shows the body's colour (`perception.faces.body_share`). Without that colour check, the
+    untrained look-alikes' test set (200 images, the shipped net) was handed 1.65 `unknown_button`
+    false positives an image instead of 1.335: blue caps and grey plates fitted as face-away buttons."""
+
+    def away(T_table_obj: np.ndarray) -> bool:
+        return not face_visible(aligner.T_cam_table @ T_table_obj, BUTTONS[LOOK_ALIKES[0]].face_centre)
+
+    def body(T_table_obj: np.ndarray) -> float:
+        return body_share(aligner.image, aligner.K, aligner.T_cam_table @ T_table_obj, LOOK_ALIKES[0])
+
+    out = []
+    for name, (fit, _) in fits.items():
+        if name in STANDING:
+            continue
+        for start in (starts.get(name), fit):
+            if start is None:
+                continue
+            for pose, cost in aligner.lying_fits(label, name, start, away, count=2):
+                if away(pose) and body(pose) >= MIN_BODY_SHARE:
+                    out.append((name, pose, cost, None))
+    return out
 
 
 def table_poses(

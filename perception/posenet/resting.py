@@ -426,13 +426,17 @@ def _tipped_in_slot(aligner, label: str, seat: np.ndarray) -> np.ndarray:
     return tipped
 
 
+def _turned_to_camera(aligner, T_table_obj: np.ndarray) -> bool:
+    """Whether a look-alike at a table-frame pose turns its face to the aligner's camera (the angle rule)."""
+    return face_visible(aligner.T_cam_table @ T_table_obj, BUTTONS[LOOK_ALIKES[0]].face_centre)
+
+
 def _face_at(aligner, T_table_obj: np.ndarray) -> FaceReading | None:
     """A look-alike's face read where a table-frame pose puts it; None where the face is turned from
     the camera or cannot be sampled."""
-    T_cam_obj = aligner.T_cam_table @ T_table_obj
-    if not face_visible(T_cam_obj, BUTTONS[LOOK_ALIKES[0]].face_centre):
+    if not _turned_to_camera(aligner, T_table_obj):
         return None
-    return read_face(aligner.image, aligner.K, T_cam_obj, LOOK_ALIKES)
+    return read_face(aligner.image, aligner.K, aligner.T_cam_table @ T_table_obj, LOOK_ALIKES)
 
 
 def _in_unseen_board(aligner, label: str, pose: np.ndarray, T_table_cam: np.ndarray, unseen: tuple) -> np.ndarray:
@@ -762,9 +766,6 @@ def by_the_face(
     `fits`: hypothesis name -> (table-frame pose, edge px) from `verify_rest`. Returns the chosen name
     and its (pose, edge px)."""
 
-    def turned_to_camera(T_table_obj: np.ndarray) -> bool:
-        return face_visible(aligner.T_cam_table @ T_table_obj, BUTTONS[LOOK_ALIKES[0]].face_centre)
-
     def evidence(reading: FaceReading | None) -> float:
         return -1.0 if reading is None else reading.evidence
 
@@ -798,7 +799,7 @@ def by_the_face(
             if reading is not None and reading.shows_a_design():
                 showing.append((best[0], pose, cost, reading))
         hypotheses += showing
-    if mine[3] is None and turned_to_camera(mine[1]):
+    if mine[3] is None and _turned_to_camera(aligner, mine[1]):
         # its face is turned to the camera where the image cuts it: a design another hypothesis reads
         # may be this very face (near AR test split: a red button standing at the image's bottom edge,
         # its face half beyond it, was laid down where the lying face fell on its red top)
@@ -839,7 +840,7 @@ def _face_away(aligner, label: str, fits: dict, starts: dict) -> list:
     false positives an image instead of 1.335: blue caps and grey plates fitted as face-away buttons."""
 
     def away(T_table_obj: np.ndarray) -> bool:
-        return not face_visible(aligner.T_cam_table @ T_table_obj, BUTTONS[LOOK_ALIKES[0]].face_centre)
+        return not _turned_to_camera(aligner, T_table_obj)
 
     def body(T_table_obj: np.ndarray) -> float:
         return body_share(aligner.image, aligner.K, aligner.T_cam_table @ T_table_obj, LOOK_ALIKES[0])

@@ -38,6 +38,7 @@ PERCEIVE_Q = HOME_Q  # `perceive_pose`: no robot pixel over the workspace (tests
 SETTLE_SECONDS = 0.6
 BUTTON_FRICTION = 0.8
 CONTACT_BREAKING = 0.002  # m: a contact point that drifts this far is dropped (see _build)
+CLAMP_EVERY = 4  # physics steps between looks at the shut gripper's pads (Gripper.clamp): 60 Hz
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ class Cell:
         self.gui = gui
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         self.sim_time = 0.0
+        self._steps = 0
         self.watchers: list = []  # called after every physics step (an episode recorder's viewer camera)
         try:
             self._build(kinematics or Kinematics())
@@ -203,6 +205,9 @@ class Cell:
     def step(self) -> None:
         pb.stepSimulation(physicsClientId=self.client)
         self.sim_time += CONTROL_DT
+        self._steps += 1
+        if self._steps % CLAMP_EVERY == 0 and self.gripper.shut:
+            self.gripper.clamp()
         for watcher in self.watchers:
             watcher(self)
         if self.gui:

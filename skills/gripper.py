@@ -3,7 +3,9 @@
 A valve-driven gripper has no position control: closing drives both fingers with a fixed force until
 they stop, on the part or on each other. The part counts as held (and a fixed constraint with a
 finite force stands in for friction) only when both pads touch the same body; anything else is a miss
-and is reported as one. The constraint's force limit is the grasp's stiffness: a held button can still
+and is reported as one. The valve keeps pressing while it is shut, so a part one pad pins against
+something (a seated button pressed against its hole's wall) is clamped the moment it comes free and
+the other pad reaches it (`clamp`). The constraint's force limit is the grasp's stiffness: a held button can still
 be pushed off-line by a rim, which is what lets a misaligned insertion jam honestly.
 """
 
@@ -49,6 +51,7 @@ class Gripper:
         self.tcp_link = idx[TCP_FRAME]
         self.ignore = set(ignore)  # bodies a grasp can never be of (the table)
         self.held: int | None = None
+        self.shut = False  # the valve's state: closed, the fingers driven together
         self._constraint: int | None = None
         for j in self.fingers:
             pb.changeDynamics(body, j, lateralFriction=1.0, physicsClientId=client)
@@ -103,29 +106,48 @@ class Gripper:
         if self.held is not None:
             raise RuntimeError("gripper already holds a part; open it first")
         self._drive(0.0)
+        self.shut = True  # from here on `clamp` watches the pads (not during the stroke: the closing decides)
         left, right = self._touching(self.fingers[0]), self._touching(self.fingers[1])
         common = sorted(set(left) & set(right))
-        held = common[0] if common else None
-        if held is not None:
-            tcp = _link_pose(self.client, self.body, self.tcp_link)
-            obj = _base_pose(self.client, held)
-            rel = P.inverse(tcp) @ obj
-            pos, quat = P.to_xyz_quat(rel)
-            self._constraint = pb.createConstraint(
-                self.body,
-                self.tcp_link,
-                held,
-                -1,
-                pb.JOINT_FIXED,
-                [0, 0, 0],
-                pos,
-                [0, 0, 0],
-                parentFrameOrientation=quat,
-                physicsClientId=self.client,
-            )
-            pb.changeConstraint(self._constraint, maxForce=GRASP_FORCE_LIMIT, physicsClientId=self.client)
-            self.held = held
-        return GraspResult(held, self.width(), left, right)
+        if common:
+            self._attach(common[0])
+        return GraspResult(self.held, self.width(), left, right)
+
+    def clamp(self) -> bool:
+        """Called after physics steps while the valve is shut and nothing is held: where both pads now
+        touch one body, it is held from here on. A take-out's fingers closing 2 mm off a seated button's
+        centre stop with one pad on its head and the other 4 mm short, since the hole holds the button
+        still; lifted clear, the part slides onto the far pad and the two carry it by friction alone,
+        which the grasp model, deciding only at the closing, called a miss (bench/solve slot_to_slot at
+        2 mm: 5 of 25 take-outs false in truth whose part was then inserted)."""
+        if not self.shut or self.held is not None:
+            return False
+        left = self._touching(self.fingers[0])
+        if not left:
+            return False
+        common = sorted(set(left) & set(self._touching(self.fingers[1])))
+        if common:
+            self._attach(common[0])
+        return bool(common)
+
+    def _attach(self, body: int) -> None:
+        tcp = _link_pose(self.client, self.body, self.tcp_link)
+        rel = P.inverse(tcp) @ _base_pose(self.client, body)
+        pos, quat = P.to_xyz_quat(rel)
+        self._constraint = pb.createConstraint(
+            self.body,
+            self.tcp_link,
+            body,
+            -1,
+            pb.JOINT_FIXED,
+            [0, 0, 0],
+            pos,
+            [0, 0, 0],
+            parentFrameOrientation=quat,
+            physicsClientId=self.client,
+        )
+        pb.changeConstraint(self._constraint, maxForce=GRASP_FORCE_LIMIT, physicsClientId=self.client)
+        self.held = body
 
     def open(self) -> None:
         """The pads leave the part before the grasp does. The constraint stands in for the pads'
@@ -141,13 +163,14 @@ class Gripper:
                     break
                 self.step()
             pb.removeConstraint(self._constraint, physicsClientId=self.client)
-        self._constraint, self.held = None, None
+        self._constraint, self.held, self.shut = None, None, False
         self._drive(FINGER_STROKE)
 
     def reset_open(self) -> None:
         """Fingers fully open at rest; only for building a scene."""
         for j in self.fingers:
             pb.resetJointState(self.body, j, FINGER_STROKE, 0.0, physicsClientId=self.client)
+        self.shut = False
         self._command(FINGER_STROKE)
 
 

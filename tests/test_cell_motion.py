@@ -99,3 +99,33 @@ def test_the_grasp_lets_go_once_the_pads_have_left_the_part(cell, monkeypatch):
     assert at_release["touching"] == [False, False]
     assert at_release["moved_mm"] < 0.5
     assert gripper.held is None
+
+
+@pytest.mark.parametrize("clamp", [True, False])
+def test_a_seated_button_gripped_off_centre_is_held_once_it_comes_free_of_its_hole(monkeypatch, clamp):
+    """Closing 2 mm off a seated button's centre, the near pad stops on its head and the far one short of
+    it, since the hole holds the button still: no grasp yet. The valve keeps pressing, so once the lift
+    draws the stem clear the button slides onto the far pad and is held (`Gripper.clamp`); judged only at
+    the closing, the part rose between the pads while the grasp model, and the success judge with it,
+    said the hand was empty. The arm without the clamp is the check that the test can fail."""
+    from app.judge import truth_state
+    from domains.atoms import Atom
+    from skills.gripper import Gripper
+    from skills.scripted import APPROACH, top_down_tcp
+
+    if not clamp:
+        monkeypatch.setattr(Gripper, "clamp", lambda self: False)
+    scene = {**SCENE, "objects": {**SCENE["objects"], "red_button": {"slot": "board2_slot1"}}}
+    with Cell(parse_scene(scene)) as cell:
+        seated = cell.pose("red_button")
+        grasp = top_down_tcp(BUTTONS["red_button"], seated, 0.3 + np.pi / 2) @ P.make((0, 0.002, 0))
+        above = P.make((0, 0, APPROACH)) @ grasp
+        cell.motion.move_to(above, "pre-grasp")
+        cell.motion.move_linear(grasp, "grasp")
+        closing = cell.gripper.close()
+        assert closing.held is None and closing.width > 0.02  # one pad on the head, the width says "a part"
+        cell.motion.move_linear(above, "lift")
+        assert cell.pose("red_button")[2, 3] - seated[2, 3] > 0.05  # it rose with the hand either way
+        held = Atom("is_grasped", ("red_button", "gripper")) in truth_state(cell)
+        assert held == clamp
+        assert (cell.held_object() == "red_button") == clamp

@@ -77,7 +77,9 @@ MIN_RELEASE_OPENING = 0.002  # m: fingers that open less than this from the part
 OPEN_WIDTH = 2 * FINGER_STROKE  # m: the fingers' full opening
 JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
 RETREAT = 0.05  # m straight up after a jam, before anything else moves
-SEARCH_RADII = (0.0008, 0.0016, 0.0024, 0.0032)  # m: spiral rings tried after a jam (chamfer 1.5 mm)
+# m: spiral rings tried after a jam, 0.8 mm apart (the chamfer is 1.5 mm); out to 6.4 mm, since under 3 mm
+# of perception error stems landed 6-9 mm off their holes, past the 3.2 mm rings of sessions 27-44
+SEARCH_RADII = tuple(0.0008 * k for k in range(1, 9))
 SEARCH_LIFT = 0.004  # m over the height the jam stopped at, where each try starts: clear of the rim
 # m lifted, the part still held, before the fingers open on a part a guarded descent set down: it is let
 # go unloaded. Pressed onto its seat, a part tilted a degree in the grasp wedges its rim 0.3-0.7 mm into
@@ -175,11 +177,28 @@ class CellExecutor:
         if name in BUTTONS or name in BOARDS:
             for d in self.detections:
                 if d.name == name:
-                    return d.pose
+                    return self._at_rest(name, d.pose)
             return None
         board = slot_board(name)
         board_pose = self.perceived_pose(board.name)
         return None if board_pose is None else self._seat_with_its_button(name, board.slot_poses(board_pose)[name])
+
+    def _at_rest(self, name: str, pose: np.ndarray) -> np.ndarray:
+        """A part as it can only stand: a board lies flat on the table, and a button the state puts on
+        the table or in a slot stands upright, so a reading's tilt away from the table's normal is the
+        reading's error, not the part's. Moves are re-targeted onto these poses: a grasp aimed along a
+        tilted reading takes an upright part tilted in the hand, and an insertion aimed along a tilted
+        slot wedges the stem (0.5 mm of clearance over 14 mm: 2 degrees) where the lateral search cannot
+        free it. Position and heading are the reading's; posenet's support prior already reads these
+        rests, so its poses do not move."""
+        standing = name in BOARDS or any(
+            a.args[0] == name for a in self._state if a.predicate in ("is_on_table", "is_button_in_slot")
+        )
+        if not standing:
+            return pose
+        out = pose.copy()
+        out[:3, :3] = P.rot_z(P.yaw(pose))
+        return out
 
     def _seat_with_its_button(self, slot: str, pose: np.ndarray) -> np.ndarray:
         """A slot the state says a button is seated in, placed by both readings: the board's, and the

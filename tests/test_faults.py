@@ -49,6 +49,17 @@ def test_jam_is_detected_and_the_hole_found_or_the_insert_retried():
     assert r.success and (searched or r.replans == 1)
 
 
+def test_a_stem_landing_6_mm_off_its_hole_is_found_by_the_search_without_a_re_plan():
+    """Under 3 mm of perception error the stem lands up to 9 mm off its hole (bench/solve three at 3 mm:
+    6.0, 6.4 and 9.4 mm among the jams of seeds 0, 1 and 5). Rings out to 3.2 mm caught the hole from
+    4.7 mm at most (the chamfer's 1.5 mm beyond), and a 6 mm offset was left to a re-plan; the rings
+    now reach 6.4 mm."""
+    r, _ = run("jam@2:6")
+    found = [e["offset_mm"] for e in r.events if e["event"] == "found the hole"]
+    assert r.success and r.replans == 0
+    assert found and found[0] > 4.0, found
+
+
 def test_nudged_button_is_missed_then_found_again():
     r, _ = run("nudge@1")
     assert r.success and r.replans == 1
@@ -108,7 +119,8 @@ def test_the_hole_search_never_pushes_the_jammed_part_down_through_the_fingers(m
     4 mm over the seat, so the part slid up in the grasp, the tool reached the seat's height and the
     hole read found with the part on the rim (bench/solve `insert_one` seed 0 at 2 mm noise: 11 mm of
     slip, the part 15 mm above where the hand holds it; `three` seeds 6, 15, 16 at 1 mm). Where the
-    search says found, the part is where the hand holds it, and it slipped little on the way."""
+    search says found, the part is where the hand holds it, and it slipped little on the way. Since
+    parts are taken at their rests (session 45) seed 0's stem stops 6.7 mm up; seed 9's, 12.9 mm."""
     from app import executor
     from bench.solve import episode
     from domains import pose as P
@@ -126,7 +138,7 @@ def test_the_hole_search_never_pushes_the_jammed_part_down_through_the_fingers(m
         return found
 
     monkeypatch.setattr(executor.CellExecutor, "_search_hole", watched)
-    record = episode((0, "insert_one", 2.0))
+    record = episode((9, "insert_one", 2.0))
     jams = [e["above_mm"] for e in record["events"] if e["event"] == "jammed"]
     assert jams and max(jams) > 8, jams  # the stem met the rim, well above the seat
     for found, slip, off in seen:

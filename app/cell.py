@@ -206,8 +206,8 @@ class Cell:
         pb.stepSimulation(physicsClientId=self.client)
         self.sim_time += CONTROL_DT
         self._steps += 1
-        if self._steps % CLAMP_EVERY == 0 and self.gripper.shut:
-            self.gripper.clamp()
+        if self._steps % CLAMP_EVERY == 0:
+            self.gripper.clamp()  # acts only while the valve is shut and nothing is held
         for watcher in self.watchers:
             watcher(self)
         if self.gui:

@@ -107,10 +107,9 @@ class Gripper:
             raise RuntimeError("gripper already holds a part; open it first")
         self._drive(0.0)
         self.shut = True  # from here on `clamp` watches the pads (not during the stroke: the closing decides)
-        left, right = self._touching(self.fingers[0]), self._touching(self.fingers[1])
-        common = sorted(set(left) & set(right))
-        if common:
-            self._attach(common[0])
+        left, right, body = self._pinched()
+        if body is not None:
+            self._attach(body)
         return GraspResult(self.held, self.width(), left, right)
 
     def clamp(self) -> bool:
@@ -122,13 +121,17 @@ class Gripper:
         2 mm: 5 of 25 take-outs false in truth whose part was then inserted)."""
         if not self.shut or self.held is not None:
             return False
-        left = self._touching(self.fingers[0])
-        if not left:
-            return False
-        common = sorted(set(left) & set(self._touching(self.fingers[1])))
-        if common:
-            self._attach(common[0])
-        return bool(common)
+        body = self._pinched()[2]
+        if body is not None:
+            self._attach(body)
+        return body is not None
+
+    def _pinched(self) -> tuple[tuple[int, ...], tuple[int, ...], int | None]:
+        """What each pad touches, and the body both touch (the lowest id where several are), or None:
+        the one test of a grasp, at the closing and after it."""
+        left, right = self._touching(self.fingers[0]), self._touching(self.fingers[1])
+        common = sorted(set(left) & set(right))
+        return left, right, common[0] if common else None
 
     def _attach(self, body: int) -> None:
         tcp = _link_pose(self.client, self.body, self.tcp_link)

@@ -2,8 +2,8 @@
 oracle pose noise, judged from simulator truth.
 
 Usage: python bench/solve.py [--scenes 100] [--noise 0 1 2 3] [--noise-scenes 25] [--workers 1] [--resume]
-       python bench/solve.py --perception posenet [--checkpoint PATH] [--clutter lookalikes|NAMES] [--scenes 100]
-       [--workers 1] [--resume]
+       python bench/solve.py --perception posenet [--checkpoint PATH] [--clutter lookalikes|NAMES] [--sensor]
+       [--scenes 100] [--workers 1] [--resume]
 Families: `insert_one` (one button on the table into a free slot), `three` (all three buttons into
 three slots), `slot_to_slot` (a small button moved from its slot to another). About 9 s an episode on
 one core here: the defaults (100 scenes at noise 0, 25 at each other level, 3 families) take about 80
@@ -22,7 +22,9 @@ model (skills/world_model.py: the fixed cell and what was perceived), so a look-
 is what the fingers meet, and an object nobody perceived is not avoided, as on a real cell. An insertion
 counts towards `insertion_after_pick` only when the pick before it held that part in truth; one made
 with something else in the hand (a look-alike picked as the part) is counted apart, in
-`insertions_after_a_false_pick`.
+`insertions_after_a_false_pick`. `--sensor` shows every scene through `app.scene.with_sensor`'s camera
+(grey-level noise, defocus and a distorting lens the calibration carries, as the held-out perception
+scenes of bench/posenet.py are seen) rather than the ideal pinhole; the results go to `..._sensor.json`.
 """
 
 from __future__ import annotations
@@ -158,15 +160,22 @@ def classify(record: dict) -> str | None:
 
 
 def episode(
-    job: tuple[int, str, float], perception: str = "oracle", checkpoint: str | None = None, clutter: tuple = ()
+    job: tuple[int, str, float],
+    perception: str = "oracle",
+    checkpoint: str | None = None,
+    clutter: tuple = (),
+    sensor: bool = False,
 ) -> dict:
     seed, family, noise = job
     from app.cell import Cell
+    from app.scene import with_sensor
     from app.solve import parse_goals, solve
     from domains import library
     from perception.oracle import OraclePerception
 
     scene, goal_texts = make_task(family, seed, clutter)
+    if sensor:  # the camera a real cell has: grey-level noise, defocus, a distorting lens (calibrated)
+        scene = with_sensor(scene)
     actions = library.load()
     look = None
     with Cell(scene) as cell:
@@ -313,12 +322,20 @@ def main() -> None:
     p.add_argument(
         "--objects-dir", type=Path, default=Path("runs/clutter/objects"), help="user catalogue for lookalikes"
     )
+    p.add_argument(
+        "--sensor",
+        action="store_true",
+        help="every scene seen through app.scene.with_sensor's camera (grey-level noise 2, blur 0.6 px, a "
+        "distorting lens in the calibration) instead of the ideal one",
+    )
     args = p.parse_args()
     name = "solve" if args.perception == "oracle" else "solve_posenet"
     clutter: tuple[str, ...] = ()
     if args.clutter:
         clutter = tuple(_clutter_objects(args.clutter, args.objects_dir).split(","))
         name += "_clutter"
+    if args.sensor:
+        name += "_sensor"
     if args.perception == "posenet":
         args.noise = [0.0]
     index = {}
@@ -334,7 +351,12 @@ def main() -> None:
         records = [r for r in map(json.loads, filter(None, lines)) if r["seed"] in index]
     else:
         records = run_scenes(
-            name, _Job(index, args.perception, args.checkpoint, clutter), order, args.workers, args.resume, args.out
+            name,
+            _Job(index, args.perception, args.checkpoint, clutter, args.sensor),
+            order,
+            args.workers,
+            args.resume,
+            args.out,
         )
     summary = {
         "benchmark": name,
@@ -352,6 +374,7 @@ def main() -> None:
             "scenes_per_noise": args.noise_scenes,
             "families": args.families,
             "clutter": list(clutter),
+            "camera": "sensor: noise 2, blur 0.6 px, lens AZURE_LIKE_DISTORTION" if args.sensor else "ideal",
             "planner": "pyperplan",
             "max_replans": 3,
             "grasp_force_limit_N": 60.0,
@@ -404,11 +427,19 @@ def job_key(seed: int, family: str, noise: float) -> str:
 class _Job:
     """Picklable job: key -> (seed, family, noise); the record keeps the key as its `seed` field."""
 
-    def __init__(self, index: dict, perception: str = "oracle", checkpoint: str | None = None, clutter: tuple = ()):
+    def __init__(
+        self,
+        index: dict,
+        perception: str = "oracle",
+        checkpoint: str | None = None,
+        clutter: tuple = (),
+        sensor: bool = False,
+    ):
         self.index, self.perception, self.checkpoint, self.clutter = index, perception, checkpoint, clutter
+        self.sensor = sensor
 
     def __call__(self, i: str) -> dict:
-        rec = episode(self.index[i], self.perception, self.checkpoint, self.clutter)
+        rec = episode(self.index[i], self.perception, self.checkpoint, self.clutter, self.sensor)
         rec["scene_seed"] = rec["seed"]
         rec["seed"] = i
         return rec

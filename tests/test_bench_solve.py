@@ -3,6 +3,8 @@ the hand (its pick failed in truth) is not an insertion after a pick."""
 
 from __future__ import annotations
 
+import pytest
+
 from bench.solve import summarise
 
 
@@ -73,3 +75,25 @@ def test_a_pick_false_in_truth_that_the_fingers_did_not_report_is_still_a_grasp_
 
     record = {**_record(7, [False, False], []), "success": False, "status": "failed", "believed": False}
     assert classify(record) == "pose error -> grasp miss"
+
+
+def test_the_loop_through_a_real_sensor_sees_a_noisy_distorted_frame_and_still_inserts(monkeypatch):
+    """`bench/solve.py --sensor`: the posenet loop on the camera a real cell has (grey-level noise,
+    defocus, a distorting lens the calibration carries), which the plugin must undistort; an episode
+    through it is judged from truth like any other."""
+    pytest.importorskip("torch", reason="posenet extra not installed")
+    import app.cell
+    from bench.solve import episode
+
+    seen = []
+    built = app.cell.Cell.__init__
+
+    def spy(self, scene, *a, **k):
+        seen.append(scene.camera)
+        built(self, scene, *a, **k)
+
+    monkeypatch.setattr(app.cell.Cell, "__init__", spy)
+    r = episode((0, "insert_one", 0.0), "posenet", sensor=True)
+    assert seen and any(seen[0].intrinsics.distortion) and seen[0].noise_sigma > 0 and seen[0].blur_sigma > 0
+    assert r["success"], r["events"]
+    assert all(v["found"] and v["error_mm"] < 3.0 for k, v in r["first_look"].items() if k[0] != "_" and v["goal"])

@@ -1,12 +1,13 @@
-"""The pneumatic parallel gripper: binary open/close, a grasp only when both fingers touch the part.
+"""The pneumatic parallel gripper: binary open/close, a grasp only when both fingers squeeze the part.
 
 A valve-driven gripper has no position control: closing drives both fingers with a fixed force until
 they stop, on the part or on each other. The part counts as held (and a fixed constraint with a
-finite force stands in for friction) only when both pads touch the same body; anything else is a miss
-and is reported as one. The valve keeps pressing while it is shut, so a part one pad pins against
-something (a seated button pressed against its hole's wall) is clamped the moment it comes free and
-the other pad reaches it (`clamp`). The constraint's force limit is the grasp's stiffness: a held button can still
-be pushed off-line by a rim, which is what lets a misaligned insertion jam honestly.
+finite force stands in for friction) only when both pads press on the same body along the closing
+axis, inside their friction cone; anything else is a miss and is reported as one. The valve keeps
+pressing while it is shut, so a part one pad pins against something (a seated button pressed against
+its hole's wall) is clamped the moment it comes free and the other pad reaches it (`clamp`). The
+constraint's force limit is the grasp's stiffness: a held button can still be pushed off-line by a
+rim, which is what lets a misaligned insertion jam honestly.
 """
 
 from __future__ import annotations
@@ -25,6 +26,10 @@ GRASP_FORCE_LIMIT = 60.0  # N, maximum force of the grasp constraint (its stiffn
 FINGER_SPEED = 0.15  # m/s
 MAX_ACTUATION_STEPS = 120  # half a second at 240 Hz, a pneumatic stroke
 RELEASE_STEPS = 24  # at most a tenth of a second of opening before the grasp lets go of the part
+# A pad holds a part only by a contact inside its friction cone about the closing axis: the pads' friction is
+# 1.0, so 45 degrees. A square grasp meets this within 2.2 degrees (oracle, 2 mm, 12 episodes' 20 grasps); a
+# fingertip standing on a board's top while the other pad touches its side, 90 degrees off, is not a pinch
+PINCH_CONE = np.radians(45.0)
 
 
 @dataclass(frozen=True)
@@ -102,6 +107,12 @@ class Gripper:
         points = pb.getContactPoints(bodyA=self.body, linkIndexA=link, physicsClientId=self.client)
         return tuple(sorted({p[2] for p in points if p[2] != self.body and p[2] not in self.ignore}))
 
+    def _squeezes(self, link: int, body: int, inward: np.ndarray) -> bool:
+        """Whether a pad presses on `body` along the closing axis: some contact's normal (pybullet's, on
+        the part, towards the pad) within the friction cone of the pad's own closing direction reversed."""
+        points = pb.getContactPoints(bodyA=self.body, bodyB=body, linkIndexA=link, physicsClientId=self.client)
+        return any(float(np.dot(p[7], -inward)) >= np.cos(PINCH_CONE) for p in points)
+
     def close(self) -> GraspResult:
         if self.held is not None:
             raise RuntimeError("gripper already holds a part; open it first")
@@ -127,10 +138,17 @@ class Gripper:
         return body is not None
 
     def _pinched(self) -> tuple[tuple[int, ...], tuple[int, ...], int | None]:
-        """What each pad touches, and the body both touch (the lowest id where several are), or None:
-        the one test of a grasp, at the closing and after it."""
+        """What each pad touches, and the body both squeeze between them (the lowest id where several
+        are), or None: the one test of a grasp, at the closing and after it. Touching is not enough: a
+        fingertip landed on a part's top and the other pad on its side both touch it, and nothing holds
+        it when the arm lifts (bench/solve slot_to_slot at 2 mm, session 45: board3 "held" so)."""
         left, right = self._touching(self.fingers[0]), self._touching(self.fingers[1])
-        common = sorted(set(left) & set(right))
+        y = _link_pose(self.client, self.body, self.tcp_link)[:3, 1]  # the left finger opens along +y
+        common = [
+            b
+            for b in sorted(set(left) & set(right))
+            if self._squeezes(self.fingers[0], b, -y) and self._squeezes(self.fingers[1], b, y)
+        ]
         return left, right, common[0] if common else None
 
     def _attach(self, body: int) -> None:

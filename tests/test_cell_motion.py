@@ -129,3 +129,45 @@ def test_a_seated_button_gripped_off_centre_is_held_once_it_comes_free_of_its_ho
         held = Atom("is_grasped", ("red_button", "gripper")) in truth_state(cell)
         assert held == clamp
         assert (cell.held_object() == "red_button") == clamp
+
+
+def test_a_fingertip_standing_on_a_part_and_the_other_pad_on_its_side_is_no_grasp(cell):
+    """Both pads touching one body is not a pinch: one fingertip can stand on a part's top while the other
+    pad meets its side (bench/solve slot_to_slot at 2 mm, session 45: board3 "held" so), and nothing holds
+    it when the arm lifts. A stepped block between the open fingers: the left tip pressed on its low
+    step's top (pinned there by friction, as board3's top held the fingertip at 443 N), the right pad
+    against its tall side. Both pads touch the block; only the right presses along the closing axis, so
+    the closing is a miss."""
+    import pybullet as pb
+
+    tcp = P.make((0.45, -0.3, 0.12), DOWN)
+    assert cell.motion.move_to(tcp, "above an empty table").ok
+    c = cell.client
+    steps = {  # in the tcp frame (z towards the fingertips, 12 mm past it; the left finger opens along +y)
+        "tall side": ((0.02, 0.0101, 0.02), (0.0, -0.0151, 0.01)),  # y -25.2..-5 mm: 0.2 mm into the right pad
+        "low step": ((0.02, 0.0225, 0.01), (0.0, 0.0175, 0.0217)),  # y -5..40 mm, its top 0.3 mm into the tip
+    }
+    shapes = [pb.createCollisionShape(pb.GEOM_BOX, halfExtents=h, physicsClientId=c) for h, _ in steps.values()]
+    pos, quat = P.to_xyz_quat(cell.arm.tcp_pose())
+    block = pb.createMultiBody(
+        0,
+        -1,
+        basePosition=pos,
+        baseOrientation=quat,
+        linkMasses=[0, 0],
+        linkCollisionShapeIndices=shapes,
+        linkVisualShapeIndices=[-1, -1],
+        linkPositions=[o for _, o in steps.values()],
+        linkOrientations=[(0, 0, 0, 1)] * 2,
+        linkInertialFramePositions=[(0, 0, 0)] * 2,
+        linkInertialFrameOrientations=[(0, 0, 0, 1)] * 2,
+        linkParentIndices=[0, 0],
+        linkJointTypes=[pb.JOINT_FIXED] * 2,
+        linkJointAxis=[(0, 0, 0)] * 2,
+        physicsClientId=c,
+    )
+    grasp = cell.gripper.close()
+    gripper = cell.gripper
+    assert all(block in gripper._touching(j) for j in gripper.fingers)  # the old test's grasp
+    assert grasp.width > 0.045  # the pinned tip held both fingers open (the gear couples them)
+    assert grasp.missed and cell.gripper.held is None

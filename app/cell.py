@@ -61,6 +61,11 @@ class Cell:
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         self.sim_time = 0.0
         self._steps = 0
+        # The marker's pose as the cell's calibration states it is this error (in the marker's frame) off
+        # where the marker lies: a real cell measures its table marker against the robot's base (touched
+        # with the tool, say) to a millimetre or so. What the robot is told goes through it
+        # (`calibrated_marker_pose`); the scene and its judge keep the truth. Identity unless a study sets it.
+        self.calibration_error = np.eye(4)
         self.watchers: list = []  # called after every physics step (an episode recorder's viewer camera)
         try:
             self._build(kinematics or Kinematics())
@@ -259,6 +264,16 @@ class Cell:
     def marker_layout(self) -> tuple[tuple[int, float, np.ndarray], ...]:
         """(id, black side, world pose) of every marker the scene file declares, the table's first."""
         return tuple((m.id, m.size, m.pose()) for m in (self.scene.marker, *self.scene.extra_markers))
+
+    def calibrated_marker_pose(self) -> np.ndarray:
+        """The table marker's pose as the robot is told it: the truth through `calibration_error`."""
+        return self.marker_pose() @ self.calibration_error
+
+    def calibrated_marker_layout(self) -> tuple[tuple[int, float, np.ndarray], ...]:
+        """`marker_layout` as the robot is told it: the markers lie on one table, measured from its
+        marker, so the calibration's error moves them all with it."""
+        moved = self.calibrated_marker_pose() @ np.linalg.inv(self.marker_pose())
+        return tuple((i, size, moved @ pose) for i, size, pose in self.marker_layout())
 
     # -- the camera -----------------------------------------------------------------------------
     def render(

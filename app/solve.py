@@ -93,7 +93,8 @@ def _first_references(actions: dict[str, LearnedAction], steps) -> dict[int, str
 
 def _table_error(cell: Cell, perception: Perception) -> dict | None:
     """How far the camera-to-table transform the plugin last used is from truth: at the marker and at
-    a point of the workspace centre (where a part seen exactly would be placed)."""
+    a point of the workspace centre (where a part seen exactly would be placed, through the marker's
+    calibration as the robot is told it)."""
     seen = getattr(perception, "last", {}).get("marker_camera")
     if seen is None:
         return None
@@ -104,7 +105,7 @@ def _table_error(cell: Cell, perception: Perception) -> dict | None:
     truth = np.linalg.inv(cell.camera_pose) @ cell.marker_pose()
     shift, turn = P.error(seen, truth)
     centre = np.array([*cell.scene.table_centre, 0.0, 1.0])
-    believed = cell.marker_pose() @ np.linalg.inv(seen) @ np.linalg.inv(cell.camera_pose) @ centre
+    believed = cell.calibrated_marker_pose() @ np.linalg.inv(seen) @ np.linalg.inv(cell.camera_pose) @ centre
     return {
         "marker_mm": round(shift * 1000, 3),
         "marker_deg": round(float(np.degrees(turn)), 3),

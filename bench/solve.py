@@ -3,7 +3,7 @@ oracle pose noise, judged from simulator truth.
 
 Usage: python bench/solve.py [--scenes 100] [--noise 0 1 2 3] [--noise-scenes 25] [--workers 1] [--resume]
        python bench/solve.py --perception posenet [--checkpoint PATH] [--clutter lookalikes|NAMES] [--sensor]
-       [--scenes 100] [--workers 1] [--resume]
+       [--calibration-error MM DEG] [--scenes 100] [--workers 1] [--resume]
 Families: `insert_one` (one button on the table into a free slot), `three` (all three buttons into
 three slots), `slot_to_slot` (a small button moved from its slot to another). About 9 s an episode on
 one core here: the defaults (100 scenes at noise 0, 25 at each other level, 3 families) take about 80
@@ -25,6 +25,10 @@ with something else in the hand (a look-alike picked as the part) is counted apa
 `insertions_after_a_false_pick`. `--sensor` shows every scene through `app.scene.with_sensor`'s camera
 (grey-level noise, defocus and a distorting lens the calibration carries, as the held-out perception
 scenes of bench/posenet.py are seen) rather than the ideal pinhole; the results go to `..._sensor.json`.
+`--calibration-error MM DEG` tells the robot its table marker's pose that far off the truth (one error an
+episode, drawn from its seed), as a real cell's measured marker is: posenet places everything it sees
+through the marker, so every reading moves with the error while the judge keeps the truth; the results
+go to `..._calibration.json`.
 """
 
 from __future__ import annotations
@@ -165,6 +169,7 @@ def episode(
     checkpoint: str | None = None,
     clutter: tuple = (),
     sensor: bool = False,
+    calibration: tuple[float, float] = (0.0, 0.0),
 ) -> dict:
     seed, family, noise = job
     from app.cell import Cell
@@ -179,6 +184,7 @@ def episode(
     actions = library.load()
     look = None
     with Cell(scene) as cell:
+        cell.calibration_error = calibration_error(seed, *calibration)
         clutter_start = {c.name: cell.pose(c.name)[:3, 3].copy() for c in scene.clutter}
         goals = parse_goals(goal_texts, scene.object_names)
         if perception == "posenet":
@@ -232,6 +238,21 @@ def episode(
         "clutter_moved_mm": clutter_moved,
         "goals_in_truth": report.goals_in_truth,
     }
+
+
+def calibration_error(seed: int, mm: float, deg: float) -> np.ndarray:
+    """The table marker's calibration `mm` and `deg` off (in the marker's frame), in a direction and about
+    an axis drawn from the scene's seed: one error for the whole episode, as a real cell's measurement
+    of its marker against the robot's base is one error for every look."""
+    from scipy.spatial.transform import Rotation
+
+    from domains import pose as P
+
+    rng = np.random.default_rng(20_000 + seed)
+    shift, axis = rng.normal(size=3), rng.normal(size=3)
+    shift *= mm / 1000.0 / np.linalg.norm(shift)
+    turn = Rotation.from_rotvec(axis / np.linalg.norm(axis) * np.radians(deg)).as_matrix()
+    return P.make(shift, turn)
 
 
 def _rate(xs: list[bool]) -> float | None:
@@ -328,7 +349,21 @@ def main() -> None:
         help="every scene seen through app.scene.with_sensor's camera (grey-level noise 2, blur 0.6 px, a "
         "distorting lens in the calibration) instead of the ideal one",
     )
+    p.add_argument(
+        "--calibration-error",
+        type=float,
+        nargs=2,
+        default=[0.0, 0.0],
+        metavar=("MM", "DEG"),
+        help="the table marker's calibrated pose this far off its truth (a direction and axis drawn per scene), "
+        "as the robot is told it; posenet places what it sees through it (the oracle reads the simulator)",
+    )
     args = p.parse_args()
+    if any(args.calibration_error) and args.perception == "oracle":
+        p.error(
+            "--calibration-error: the oracle reads poses from the simulator, not through the marker; "
+            "use --perception posenet"
+        )
     name = "solve" if args.perception == "oracle" else "solve_posenet"
     clutter: tuple[str, ...] = ()
     if args.clutter:
@@ -336,6 +371,8 @@ def main() -> None:
         name += "_clutter"
     if args.sensor:
         name += "_sensor"
+    if any(args.calibration_error):
+        name += "_calibration"
     if args.perception == "posenet":
         args.noise = [0.0]
     index = {}
@@ -352,7 +389,7 @@ def main() -> None:
     else:
         records = run_scenes(
             name,
-            _Job(index, args.perception, args.checkpoint, clutter, args.sensor),
+            _Job(index, args.perception, args.checkpoint, clutter, args.sensor, tuple(args.calibration_error)),
             order,
             args.workers,
             args.resume,
@@ -375,6 +412,7 @@ def main() -> None:
             "families": args.families,
             "clutter": list(clutter),
             "camera": "sensor: noise 2, blur 0.6 px, lens AZURE_LIKE_DISTORTION" if args.sensor else "ideal",
+            "marker_calibration_error_mm_deg": args.calibration_error,
             "planner": "pyperplan",
             "max_replans": 3,
             "grasp_force_limit_N": 60.0,
@@ -434,12 +472,13 @@ class _Job:
         checkpoint: str | None = None,
         clutter: tuple = (),
         sensor: bool = False,
+        calibration: tuple[float, float] = (0.0, 0.0),
     ):
         self.index, self.perception, self.checkpoint, self.clutter = index, perception, checkpoint, clutter
-        self.sensor = sensor
+        self.sensor, self.calibration = sensor, calibration
 
     def __call__(self, i: str) -> dict:
-        rec = episode(self.index[i], self.perception, self.checkpoint, self.clutter, self.sensor)
+        rec = episode(self.index[i], self.perception, self.checkpoint, self.clutter, self.sensor, self.calibration)
         rec["scene_seed"] = rec["seed"]
         rec["seed"] = i
         return rec

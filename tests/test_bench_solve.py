@@ -3,6 +3,7 @@ the hand (its pick failed in truth) is not an insertion after a pick."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from bench.solve import summarise
@@ -97,3 +98,19 @@ def test_the_loop_through_a_real_sensor_sees_a_noisy_distorted_frame_and_still_i
     assert seen and any(seen[0].intrinsics.distortion) and seen[0].noise_sigma > 0 and seen[0].blur_sigma > 0
     assert r["success"], r["events"]
     assert all(v["found"] and v["error_mm"] < 3.0 for k, v in r["first_look"].items() if k[0] != "_" and v["goal"])
+
+
+def test_a_marker_calibrated_5_mm_off_moves_every_reading_by_it_and_the_search_still_inserts():
+    """`bench/solve.py --calibration-error`: the robot is told its table marker 5 mm from where it lies.
+    posenet places all it sees through the marker, so every part is read about 5 mm off (the network's
+    own error is under a millimetre); the judge keeps the truth, and the insertion still goes in,
+    the hole search finding what the error moved."""
+    pytest.importorskip("torch", reason="posenet extra not installed")
+    from bench.solve import calibration_error, episode
+
+    error = calibration_error(0, 5.0, 0.0)
+    assert abs(np.linalg.norm(error[:3, 3]) - 0.005) < 1e-9 and np.allclose(error[:3, :3], np.eye(3))
+    r = episode((0, "insert_one", 0.0), "posenet", calibration=(5.0, 0.0))
+    errors = [v["error_mm"] for k, v in r["first_look"].items() if k[0] != "_"]
+    assert all(4.0 < e < 6.0 for e in errors), errors
+    assert r["success"], r["events"]

@@ -25,8 +25,9 @@ with something else in the hand (a look-alike picked as the part) is counted apa
 `insertions_after_a_false_pick`. `--sensor` shows every scene through `app.scene.with_sensor`'s camera
 (grey-level noise, defocus and a distorting lens the calibration carries, as the held-out perception
 scenes of bench/posenet.py are seen) rather than the ideal pinhole; the results go to `..._sensor.json`.
-`--calibration-error MM DEG` tells the robot its table marker's pose that far off the truth (one error an
-episode, drawn from its seed), as a real cell's measured marker is: posenet places everything it sees
+`--calibration-error MM DEG` tells the robot its table marker's pose that far off the truth in the table's
+plane (shifted MM and turned DEG about its normal; one error an episode, drawn from its seed), as a real
+cell's measured marker is: posenet places everything it sees
 through the marker, so every reading moves with the error while the judge keeps the truth; the results
 go to `..._calibration.json`.
 """
@@ -241,18 +242,18 @@ def episode(
 
 
 def calibration_error(seed: int, mm: float, deg: float) -> np.ndarray:
-    """The table marker's calibration `mm` and `deg` off (in the marker's frame), in a direction and about
-    an axis drawn from the scene's seed: one error for the whole episode, as a real cell's measurement
-    of its marker against the robot's base is one error for every look."""
-    from scipy.spatial.transform import Rotation
-
+    """The table marker's calibration `mm` and `deg` off, in the table's plane: a direction and a sense of
+    turn drawn from the scene's seed. One error for the whole episode, as a real cell's measurement of
+    its marker against the robot's base is one error for every look. The marker lies on the table the
+    robot stands on, so its height and tilt are mechanical facts; what a calibration gets wrong is
+    where on the table it lies and which way it faces (a 0.5 degree heading error moves a part 30 cm
+    from the marker 2.6 mm)."""
     from domains import pose as P
 
     rng = np.random.default_rng(20_000 + seed)
-    shift, axis = rng.normal(size=3), rng.normal(size=3)
-    shift *= mm / 1000.0 / np.linalg.norm(shift)
-    turn = Rotation.from_rotvec(axis / np.linalg.norm(axis) * np.radians(deg)).as_matrix()
-    return P.make(shift, turn)
+    heading = rng.uniform(0.0, 2 * np.pi)
+    shift = mm / 1000.0 * np.array([np.cos(heading), np.sin(heading), 0.0])
+    return P.make(shift, P.rot_z(np.radians(deg) * rng.choice([-1.0, 1.0])))
 
 
 def _rate(xs: list[bool]) -> float | None:
@@ -355,8 +356,9 @@ def main() -> None:
         nargs=2,
         default=[0.0, 0.0],
         metavar=("MM", "DEG"),
-        help="the table marker's calibrated pose this far off its truth (a direction and axis drawn per scene), "
-        "as the robot is told it; posenet places what it sees through it (the oracle reads the simulator)",
+        help="the table marker's calibrated pose this far off its truth in the table's plane (a direction and a "
+        "sense of turn drawn per scene), as the robot is told it; posenet places what it sees through it (the "
+        "oracle reads the simulator)",
     )
     args = p.parse_args()
     if any(args.calibration_error) and args.perception == "oracle":

@@ -109,7 +109,9 @@ def test_a_marker_calibrated_5_mm_off_moves_every_reading_by_it_and_the_search_s
     from bench.solve import calibration_error, episode
 
     error = calibration_error(0, 5.0, 0.0)
-    assert abs(np.linalg.norm(error[:3, 3]) - 0.005) < 1e-9 and np.allclose(error[:3, :3], np.eye(3))
+    assert (
+        abs(np.linalg.norm(error[:3, 3]) - 0.005) < 1e-9 and error[2, 3] == 0 and np.allclose(error[:3, :3], np.eye(3))
+    )
     r = episode((0, "insert_one", 0.0), "posenet", calibration=(5.0, 0.0))
     errors = [v["error_mm"] for k, v in r["first_look"].items() if k[0] != "_"]
     assert all(4.0 < e < 6.0 for e in errors), errors

@@ -420,7 +420,8 @@ def main() -> None:
             "grasp_force_limit_N": 60.0,
             "hole_radial_clearance_mm": 0.5,
             "hole_chamfer_mm": 1.5,
-            "judge": "simulator truth: seated within 1.5 mm and 3 deg; held = constraint + both pads touching",
+            "judge": "simulator truth: seated within 1.5 mm and 3 deg; held = grasp constraint (made on a pinch: "
+            "both pads pressing within 45 deg of the closing axis) and the part within 30 mm of the tcp",
             "workers": args.workers,
         },
         "machine": machine(),

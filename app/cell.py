@@ -41,6 +41,18 @@ CONTACT_BREAKING = 0.002  # m: a contact point that drifts this far is dropped (
 CLAMP_EVERY = 4  # physics steps between looks at the shut gripper's pads (Gripper.clamp): 60 Hz
 
 
+def marker_calibration_error(mm: float, deg: float, seed: int = 0) -> np.ndarray:
+    """A table marker's calibration `mm` and `deg` off, in the table's plane (for `Cell.calibration_error`):
+    a direction and a sense of turn drawn from `seed`. The marker lies on the table the robot stands on,
+    so its height and tilt are mechanical facts; what a calibration of it gets wrong is where on the
+    table it lies and which way it faces (a 0.5 degree heading error moves a part 30 cm from the marker
+    2.6 mm). A tilt would lift parts far from the marker off the table plane the state reads them on."""
+    rng = np.random.default_rng(seed)
+    heading = rng.uniform(0.0, 2 * np.pi)
+    shift = mm / 1000.0 * np.array([np.cos(heading), np.sin(heading), 0.0])
+    return P.make(shift, P.rot_z(np.radians(deg) * rng.choice([-1.0, 1.0])))
+
+
 @dataclass(frozen=True)
 class Frame:
     """One camera frame: what a real camera delivers (image and calibration), plus the time it was taken."""

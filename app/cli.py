@@ -18,8 +18,14 @@ from perception.backgrounds import CalibrationError
 from perception.plugin import PerceptionError
 
 
-def _scene(args):
-    return load_scene(args.scene) if args.scene else random_scene(args.seed)
+def _scene(args, **random_options):
+    """The scene asked for, seen through a real sensor's camera with `--sensor`."""
+    scene = load_scene(args.scene) if args.scene else random_scene(args.seed, **random_options)
+    if getattr(args, "sensor", False):
+        from app.scene import with_sensor
+
+        scene = with_sensor(scene)
+    return scene
 
 
 def cmd_cell(args) -> int:
@@ -136,12 +142,23 @@ def cmd_solve(args) -> int:
     from domains import library
     from domains.library import DOMAIN_DIR
 
-    scene = load_scene(args.scene) if args.scene else random_scene(args.seed, allow_side=False)
+    scene = _scene(args, allow_side=False)
     goals = parse_goals(args.goal, scene.object_names)
     actions = library.load(Path(args.domain_dir) if args.domain_dir else DOMAIN_DIR)
     perception = _perception(args)
+    if args.calibration_error and perception.name == "oracle":
+        raise PerceptionError(
+            "--calibration-error: the oracle reads poses from the simulator, not through the marker; "
+            "use --perception posenet"
+        )
     faults = FaultInjector([parse_fault(f) for f in args.inject], seed=args.seed) if args.inject else None
     with Cell(scene, gui=args.gui) as cell:
+        if args.calibration_error:
+            from app.cell import marker_calibration_error
+
+            mm, deg = args.calibration_error
+            cell.calibration_error = marker_calibration_error(mm, deg, seed=args.seed)
+            print(f"marker calibration: told {mm:g} mm and {deg:g} deg off its truth in the table's plane")
         recorder = None
         if args.record:
             from app.episode import EpisodeRecorder
@@ -537,6 +554,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--seed", type=int, default=0, help="seed of the random scene (default 0)")
         p.add_argument("--scene", help="scene YAML file instead of a random scene")
         p.add_argument("--gui", action="store_true", help="open the pybullet window (default: headless)")
+        p.add_argument(
+            "--sensor",
+            action="store_true",
+            help="the camera with a real sensor's faults: grey-level noise 2, blur 0.6 px, a distorting lens "
+            "in its calibration (default: an ideal pinhole)",
+        )
 
     p = sub.add_parser("cell", help="build a scene and optionally write the camera image")
     scene_args(p)
@@ -579,6 +602,14 @@ def build_parser() -> argparse.ArgumentParser:
     perception_args(p, "auto")
     p.add_argument("--planner", default="pyperplan", help="pyperplan (default) or fast-downward-opt (extra [fd])")
     p.add_argument("--max-replans", type=int, default=3, help="re-plans allowed after a failed action (default 3)")
+    p.add_argument(
+        "--calibration-error",
+        type=float,
+        nargs=2,
+        metavar=("MM", "DEG"),
+        help="posenet: the robot is told the table marker's pose this far off its truth in the table's plane "
+        "(a direction and a sense of turn drawn from --seed)",
+    )
     p.add_argument("--report", help="write the JSON report here")
     p.add_argument("--tree-png", help="write the behaviour tree as PNG here (needs graphviz)")
     p.add_argument(

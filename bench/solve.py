@@ -242,18 +242,11 @@ def episode(
 
 
 def calibration_error(seed: int, mm: float, deg: float) -> np.ndarray:
-    """The table marker's calibration `mm` and `deg` off, in the table's plane: a direction and a sense of
-    turn drawn from the scene's seed. One error for the whole episode, as a real cell's measurement of
-    its marker against the robot's base is one error for every look. The marker lies on the table the
-    robot stands on, so its height and tilt are mechanical facts; what a calibration gets wrong is
-    where on the table it lies and which way it faces (a 0.5 degree heading error moves a part 30 cm
-    from the marker 2.6 mm)."""
-    from domains import pose as P
+    """The marker's calibration error for scene `seed`: one error for the whole episode, as a real
+    cell's measurement of its marker against the robot's base is one error for every look."""
+    from app.cell import marker_calibration_error
 
-    rng = np.random.default_rng(20_000 + seed)
-    heading = rng.uniform(0.0, 2 * np.pi)
-    shift = mm / 1000.0 * np.array([np.cos(heading), np.sin(heading), 0.0])
-    return P.make(shift, P.rot_z(np.radians(deg) * rng.choice([-1.0, 1.0])))
+    return marker_calibration_error(mm, deg, seed=20_000 + seed)
 
 
 def _rate(xs: list[bool]) -> float | None:

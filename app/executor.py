@@ -77,9 +77,32 @@ MIN_RELEASE_OPENING = 0.002  # m: fingers that open less than this from the part
 OPEN_WIDTH = 2 * FINGER_STROKE  # m: the fingers' full opening
 JAM_HEIGHT = 0.0015  # m: a guarded descent that stops higher than this above its target is a jam
 RETREAT = 0.05  # m straight up after a jam, before anything else moves
-# m: spiral rings tried after a jam, 0.8 mm apart (the chamfer is 1.5 mm); out to 6.4 mm, since under 3 mm
-# of perception error stems landed 6-9 mm off their holes, past the 3.2 mm rings of sessions 27-44
-SEARCH_RADII = tuple(0.0008 * k for k in range(1, 9))
+# m: spiral rings tried after a jam, 0.8 mm apart (the chamfer is 1.5 mm). Out to 6.4 mm since session 45
+# (under 3 mm of perception error stems landed 6-9 mm off their holes, past the 3.2 mm rings of sessions
+# 27-44), and to 8 mm since session 47: a 1 mm / 0.5 degree error in the marker's calibration put the
+# safety button's stem 6.8-7.1 mm off (posenet through the sensor, `three` seed 9; its big head is held
+# 5.5 mm off the tool, the pick's error along the pads). A stem 8 mm off still stands on the board: the
+# holes are 30 mm from its edges.
+SEARCH_RADII = tuple(0.0008 * k for k in range(1, 11))
+# m between neighbouring tries along a ring. A stem enters the chamfer from 2 mm off its hole (11 mm stem
+# radius, 13 mm at the chamfer's top); eight tries a ring left 5 mm between them at 6.4 mm, and half the
+# points 7.1 mm off were 1.5-1.9 mm from the nearest. With 2 mm along and 0.8 mm across, no point out to
+# 8.5 mm is more than 1.1 mm from a try (152 tries, 64 before).
+SEARCH_SPACING = 0.002
+
+
+def search_pattern() -> list[tuple[float, float]]:
+    """The hole search's lateral tries (m, in the tool frame), ring by ring outwards: at least eight a
+    ring and no further apart than SEARCH_SPACING, each ring turned against the last so the tries do
+    not line up along spokes."""
+    tries = []
+    for radius in SEARCH_RADII:
+        n = max(8, int(np.ceil(2 * np.pi * radius / SEARCH_SPACING)))
+        for a in np.arange(n) * 2 * np.pi / n + radius * 400:
+            tries.append((radius * np.cos(a), radius * np.sin(a)))
+    return tries
+
+
 SEARCH_LIFT = 0.004  # m over the height the jam stopped at, where each try starts: clear of the rim
 # m lifted, the part still held, before the fingers open on a part a guarded descent set down: it is let
 # go unloaded. Pressed onto its seat, a part tilted a degree in the grasp wedges its rim 0.3-0.7 mm into
@@ -112,6 +135,8 @@ class CellExecutor:
     set_down: str | None = None  # the reference of the guarded descent that last set the held part down
     grip: tuple[str, np.ndarray] | None = None  # the held part's geometry and its believed pose in the tool frame
     let_go: tuple[str, str, np.ndarray] | None = None  # (name, geometry, pose) of a part let go, until perceived
+    # m, world: where the last hole the search found lay from where it was believed (`_search_hole`)
+    hole_offset: np.ndarray | None = None
     _fresh: bool = False
     _state: frozenset = frozenset()
     _started: set = field(default_factory=set)
@@ -307,7 +332,10 @@ class CellExecutor:
                 self.events.append({"event": "jammed", "label": label, "above_mm": above * 1000, "force_N": force})
                 found = self._search_hole(target, label, ref, above)
                 if found is not None:
-                    self.events.append({"event": "found the hole", "label": label, "offset_mm": found * 1000})
+                    offset, tries = found
+                    self.events.append(
+                        {"event": "found the hole", "label": label, "offset_mm": offset * 1000, "tries": tries}
+                    )
                     return None
                 self.set_down = None  # backed off: the part hangs in the air
                 stuck = self._back_off("retreat from jam", ref)
@@ -344,27 +372,35 @@ class CellExecutor:
             self.events.append({"event": "refused", "label": "ease off before opening", "why": str(exc)})
         self.set_down = None
 
-    def _search_hole(self, target: np.ndarray, label: str, ref: str, jammed_above: float) -> float | None:
+    def _search_hole(self, target: np.ndarray, label: str, ref: str, jammed_above: float) -> tuple[float, int] | None:
         """The fitter's way with a peg that meets the rim: back off a few millimetres and feel for the
         hole on a widening spiral of guarded descents around the target, using only the wrist force and
-        the tool height. Returns the lateral offset (m) that went in, or None.
+        the tool height. Returns the lateral offset (m) that went in and the tries it took, or None.
         Each try starts SEARCH_LIFT above where the jam stopped, not above the seat: a stem on the rim
         stops 10-15 mm up (it is 14 mm long), and an unguarded move to a few millimetres over the seat
         pushed the jammed part down through the fingers instead (oracle 1 mm, `three` seeds 6, 15 and
         16: 13-15 mm of slip in the grasp, the tool at the seat's height read as found, the part left
-        on the rim and tipped when let go)."""
-        for radius in SEARCH_RADII:
-            for angle in np.arange(8) * np.pi / 4 + radius * 400:
-                offset = P.make((radius * np.cos(angle), radius * np.sin(angle), 0.0))
-                trial = target @ offset  # lateral in the tool frame, which points along the slot axis
-                above = P.make((0, 0, jammed_above + SEARCH_LIFT)) @ trial
-                try:
-                    self.cell.motion.move_linear(above, f"{label} (search)", check=self.checks(ref))
-                    result, _ = self.cell.motion.move_guarded(trial, f"{label} (search)", check=self.checks(ref))
-                except (CollisionError, ValueError):
-                    continue
-                if _height_above(trial, result.reached) <= JAM_HEIGHT:
-                    return radius
+        on the rim and tipped when let go).
+        Where an earlier search this episode found its hole, the first try is that hole's offset from
+        where it was believed: an error the whole perceived cell shares (the table marker's calibration
+        against the robot's base) puts every hole about as far off, and the arm's own joints measured
+        it (sensor + a 1 mm / 0.5 degree calibration error: 70 of 86 episodes jammed, and `three` seed
+        9's third insertion lay past the rings)."""
+        # lateral in the tool frame, which points along the slot axis
+        tries = [(float(np.hypot(x, y)), target @ P.make((x, y, 0.0))) for x, y in search_pattern()]
+        if self.hole_offset is not None:  # in the world frame, where the shared error lies
+            tries.insert(0, (float(np.linalg.norm(self.hole_offset)), P.make(self.hole_offset) @ target))
+        for k, (radius, trial) in enumerate(tries, 1):
+            above = P.make((0, 0, jammed_above + SEARCH_LIFT)) @ trial
+            try:
+                self.cell.motion.move_linear(above, f"{label} (search)", check=self.checks(ref))
+                result, _ = self.cell.motion.move_guarded(trial, f"{label} (search)", check=self.checks(ref))
+            except (CollisionError, ValueError):
+                continue
+            if _height_above(trial, result.reached) <= JAM_HEIGHT:
+                offset = trial[:3, 3] - target[:3, 3]
+                self.hole_offset = np.array([offset[0], offset[1], 0.0])
+                return radius, k
         return None
 
     def gripper(self, command: str, expect: str | None, action: int = 0) -> str | None:

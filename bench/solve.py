@@ -233,7 +233,8 @@ def episode(
         "events": [
             e
             for e in report.events
-            if e["event"] in ("grasp miss", "lost grasp", "jammed", "fingers stuck", "refused", "looked again")
+            if e["event"]
+            in ("grasp miss", "lost grasp", "jammed", "found the hole", "fingers stuck", "refused", "looked again")
         ],
         "first_look": look,
         "clutter_moved_mm": clutter_moved,

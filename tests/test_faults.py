@@ -146,3 +146,45 @@ def test_the_hole_search_never_pushes_the_jammed_part_down_through_the_fingers(m
         if found is not None:
             assert abs(off) < 0.003, f"found, but the part is {off * 1000:.1f} mm off where the hand holds it"
     assert record["success"]
+
+
+def test_the_hole_search_leaves_no_gap_a_stem_could_fall_through():
+    """A stem enters the chamfer from 2 mm off its hole. Eight tries a ring left 5 mm between them at
+    6.4 mm, and half the points 7.1 mm off were 1.5-1.9 mm from any try; a marker calibrated 1 mm /
+    0.5 degrees off put the safety button's stem 7.1 mm off its hole (posenet, `three` seed 9)."""
+    import numpy as np
+
+    from app.executor import search_pattern
+
+    tries = np.array(search_pattern())
+    r = np.sqrt(np.random.default_rng(0).uniform(0, 0.008**2, 20_000))  # uniform over the 8 mm disc
+    a = np.random.default_rng(1).uniform(0, 2 * np.pi, r.size)
+    points = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+    gap = np.min(np.linalg.norm(points[:, None] - tries[None], axis=2), axis=1)
+    assert gap.max() < 0.0012, f"a point {gap.max() * 1000:.2f} mm from the nearest try"
+
+
+def test_a_second_hole_off_by_an_error_every_reading_shares_is_found_at_the_first_try():
+    """Every reading 5 mm off the same way, as a table marker calibrated 5 mm off puts them: the first
+    insertion jams and the search finds its hole; the second hole is as far off, and the first try
+    (where the last hole was found) goes in."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from domains import pose as P
+
+    shift = P.make((0.0, -0.005, 0.0))
+
+    class Shifted(OraclePerception):
+        def perceive(self, observation, truth=None):
+            return [replace(d, pose=shift @ d.pose) for d in super().perceive(observation, truth)]
+
+    goals = ["is_button_in_slot(red_button, board3_slot2)", "is_button_in_slot(arrow_button, board3_slot1)"]
+    spec = parse_scene(SCENE)
+    with Cell(spec) as cell:
+        r = solve(cell, ACTIONS, parse_goals(goals, spec.object_names), Shifted())
+    found = [e for e in r.events if e["event"] == "found the hole"]
+    assert r.success and r.replans == 0  # judged from simulator truth
+    assert len(found) == 2 and found[0]["tries"] > 8 and found[1]["tries"] == 1, found
+    assert np.isclose(found[1]["offset_mm"], found[0]["offset_mm"])

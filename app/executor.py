@@ -384,8 +384,9 @@ class CellExecutor:
         Where an earlier search this episode found its hole, the first try is that hole's offset from
         where it was believed: an error the whole perceived cell shares (the table marker's calibration
         against the robot's base) puts every hole about as far off, and the arm's own joints measured
-        it (sensor + a 1 mm / 0.5 degree calibration error: 70 of 86 episodes jammed, and `three` seed
-        9's third insertion lay past the rings)."""
+        it. It pays less than that suggests: each grasp holds its part off the tool by its own pick
+        error, so the holes share only part of their offset (sensor + a 1 mm / 0.5 degree calibration
+        error, 108 episodes: 18 of 138 holes found at the first try)."""
         # lateral in the tool frame, which points along the slot axis
         tries = [(float(np.hypot(x, y)), target @ P.make((x, y, 0.0))) for x, y in search_pattern()]
         if self.hole_offset is not None:  # in the world frame, where the shared error lies

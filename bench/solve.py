@@ -27,9 +27,8 @@ with something else in the hand (a look-alike picked as the part) is counted apa
 scenes of bench/posenet.py are seen) rather than the ideal pinhole; the results go to `..._sensor.json`.
 `--calibration-error MM DEG` tells the robot its table marker's pose that far off the truth in the table's
 plane (shifted MM and turned DEG about its normal; one error an episode, drawn from its seed), as a real
-cell's measured marker is: posenet places everything it sees
-through the marker, so every reading moves with the error while the judge keeps the truth; the results
-go to `..._calibration.json`.
+cell's measured marker is: posenet places everything it sees through the marker, so every reading moves
+with the error while the judge keeps the truth; the results go to `..._calibration.json`.
 """
 
 from __future__ import annotations

@@ -103,15 +103,13 @@ class Gripper:
                 break
             last = w
 
-    def _touching(self, link: int) -> tuple[int, ...]:
+    def _contacts(self, link: int) -> list:
+        """A pad's contact points with anything but the gripper itself and the ignored bodies."""
         points = pb.getContactPoints(bodyA=self.body, linkIndexA=link, physicsClientId=self.client)
-        return tuple(sorted({p[2] for p in points if p[2] != self.body and p[2] not in self.ignore}))
+        return [p for p in points if p[2] != self.body and p[2] not in self.ignore]
 
-    def _squeezes(self, link: int, body: int, inward: np.ndarray) -> bool:
-        """Whether a pad presses on `body` along the closing axis: some contact's normal (pybullet's, on
-        the part, towards the pad) within the friction cone of the pad's own closing direction reversed."""
-        points = pb.getContactPoints(bodyA=self.body, bodyB=body, linkIndexA=link, physicsClientId=self.client)
-        return any(float(np.dot(p[7], -inward)) >= np.cos(PINCH_CONE) for p in points)
+    def _touching(self, link: int) -> tuple[int, ...]:
+        return _bodies(self._contacts(link))
 
     def close(self) -> GraspResult:
         if self.held is not None:
@@ -142,13 +140,10 @@ class Gripper:
         are), or None: the one test of a grasp, at the closing and after it. Touching is not enough: a
         fingertip landed on a part's top and the other pad on its side both touch it, and nothing holds
         it when the arm lifts (bench/solve slot_to_slot at 2 mm, session 45: board3 "held" so)."""
-        left, right = self._touching(self.fingers[0]), self._touching(self.fingers[1])
+        on_left, on_right = self._contacts(self.fingers[0]), self._contacts(self.fingers[1])
+        left, right = _bodies(on_left), _bodies(on_right)
         y = _link_pose(self.client, self.body, self.tcp_link)[:3, 1]  # the left finger opens along +y
-        common = [
-            b
-            for b in sorted(set(left) & set(right))
-            if self._squeezes(self.fingers[0], b, -y) and self._squeezes(self.fingers[1], b, y)
-        ]
+        common = [b for b in sorted(set(left) & set(right)) if _squeezes(on_left, b, -y) and _squeezes(on_right, b, y)]
         return left, right, common[0] if common else None
 
     def _attach(self, body: int) -> None:
@@ -193,6 +188,17 @@ class Gripper:
             pb.resetJointState(self.body, j, FINGER_STROKE, 0.0, physicsClientId=self.client)
         self.shut = False
         self._command(FINGER_STROKE)
+
+
+def _bodies(points: list) -> tuple[int, ...]:
+    """The bodies a pad's contact points are on, sorted."""
+    return tuple(sorted({p[2] for p in points}))
+
+
+def _squeezes(points: list, body: int, inward: np.ndarray) -> bool:
+    """Whether a pad presses on `body` along the closing axis: some contact's normal (pybullet's, on the
+    part, towards the pad) within the friction cone of the pad's own closing direction reversed."""
+    return any(p[2] == body and float(np.dot(p[7], -inward)) >= np.cos(PINCH_CONE) for p in points)
 
 
 def _link_pose(client: int, body: int, link: int) -> np.ndarray:
